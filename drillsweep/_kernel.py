@@ -1,0 +1,478 @@
+"""The hot core: every numba-jitted function of drillsweep lives in this one module.
+
+numba's on-disk cache does not notice edits to jitted functions defined in *other* files, so the
+right-hand side, the stepper and the driving loop are kept together here. Nothing in this module
+raises, allocates inside the loop or reads mutable globals: parameters arrive as a float64 vector
+indexed by the ``P_*`` constants, results leave through caller-allocated arrays, and failure is an
+integer status (``STATUS_*``) that :mod:`drillsweep.simulate` maps to a message.
+
+Structure (so that a second stepper can reuse everything but the step):
+
+* :func:`friction`, :func:`rhs` — the smoothed model, Eqs. 12-15 (friction sign per MODEL-NOTES §2).
+* :func:`rkf45_attempt` — one Runge-Kutta-Fehlberg 4(5) step attempt, unrolled over named
+  coefficients; returns the 5th-order solution (local extrapolation) and the embedded error.
+* :func:`observe` — the streaming observers over the analysis window (extrema with cubic-Hermite
+  refinement, peaks, stick and contact-loss time, the two flags).
+* :func:`integrate` — the driving loop: step-size control, status codes, observers, sampling.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# --- parameter vector layout (float64[N_PARAMS]) ------------------------------------------------
+P_INV_M_A = 0    # 1 / m_a, inverse axial mass [1/kg] (Eq 16); reciprocals: division is slow
+P_C_A = 1        # axial damping c_a [N·s/m]
+P_K_A = 2        # string axial stiffness k_a [N/m] (Eq 19)
+P_K_C = 3        # formation stiffness k_c [N/m]
+P_F_0 = 4        # constant axial load F_0 = F_b (1 + k_a/k_c) [N] (Eqs 4-5)
+P_INV_I_T = 5    # 1 / I_t, inverse torsional inertia [1/(kg·m²)] (Eq 20)
+P_C_T = 6        # torsional damping c_t [N·m·s/rad] (Eq 22)
+P_K_T = 7        # torsional stiffness k_t [N·m/rad] (Eq 21)
+P_OMEGA = 8      # rotary-table speed omega_mr [rad/s]
+P_PHI_MR0 = 9    # rotary-table angle at t = 0 [rad]: phi_mr(t) = phi_mr0 + omega_mr t
+P_FRIC_ARM = 10  # (2/3) r_h, the friction arm of Eq 9 [m]
+P_CUT = 11       # zeta sqrt(r_h delta_c), the cutting arm of Eq 9 [m]
+P_S_0 = 12       # surface elevation s_0 [m]
+P_N_B = 13       # lobes n_b [1]
+P_MU_E = 14      # static friction coefficient
+P_MU_D = 15      # dynamic friction coefficient
+P_TAU = 16       # friction decay constant tau [s/rad] (Eq 12)
+P_EPS = 17       # friction sharpness epsilon [s/rad] (Eq 12)
+P_ETA = 18       # half-width of the contact transition band eta [m] (Eqs 13-15)
+P_CONTINUOUS = 19  # 0: Eq 15 as printed; 1: continuous transition torque (MODEL-NOTES §3)
+N_PARAMS = 20
+
+# --- status codes returned by integrate() -------------------------------------------------------
+STATUS_OK = 0
+STATUS_MAX_STEPS = 1        # the step budget ran out before t_end
+STATUS_STEP_TOO_SMALL = 2   # the controller asked for a step below round-off of t
+STATUS_NONFINITE = 3        # the state or its derivative became inf/NaN
+
+# --- methods ------------------------------------------------------------------------------------
+METHOD_RKF45 = 0
+
+# --- observer vector layout (float64[N_OBS]) ----------------------------------------------------
+O_X_MAX = 0          # max x over the window [m] (local maxima refined)
+O_X_MIN = 1          # min x [m]
+O_XD_MAX = 2         # max x_dot [m/s]
+O_XD_MIN = 3         # min x_dot [m/s]
+O_PD_MAX = 4         # max phi_dot [rad/s]
+O_PD_MIN = 5         # min phi_dot [rad/s]
+O_TW_MAX = 6         # max twist phi_mr - phi [rad]
+O_TW_MIN = 7         # min twist [rad]
+O_TW_INT = 8         # integral of twist over the window [rad·s]
+O_STICK_TIME = 9     # time with |phi_dot| < stick threshold [s]
+O_LOSS_TIME = 10     # time with g < -eta (no contact) [s]
+O_STICK_FLAG = 11    # 1 if |phi_dot| < threshold at some accepted step of the window
+O_BOUNCE_FLAG = 12   # 1 if g < -eta at some accepted step of the window
+O_N_ACCEPTED = 13    # accepted steps (whole span)
+O_N_REJECTED = 14    # rejected step attempts (whole span)
+O_N_PEAKS_X = 15     # local maxima of x found in the window (all, not only the stored ones)
+O_N_PEAKS_PD = 16    # local maxima of phi_dot found in the window
+O_X_PEAK_MAX = 17    # highest local maximum of x [m] (-inf if none)
+O_PD_PEAK_MAX = 18   # highest local maximum of phi_dot [rad/s] (-inf if none)
+O_WINDOW = 19        # observed duration [s]
+O_T_FINAL = 20       # time reached [s]
+O_H_MIN = 21         # smallest accepted step [s]
+O_H_MAX = 22         # largest accepted step [s]
+O_N_RHS = 23         # right-hand-side evaluations
+N_OBS = 24
+
+# --- Runge-Kutta-Fehlberg 4(5) tableau (Fehlberg 1969, Table III) -------------------------------
+C2 = 1.0 / 4.0
+C3 = 3.0 / 8.0
+C4 = 12.0 / 13.0
+C5 = 1.0
+C6 = 1.0 / 2.0
+A21 = 1.0 / 4.0
+A31 = 3.0 / 32.0
+A32 = 9.0 / 32.0
+A41 = 1932.0 / 2197.0
+A42 = -7200.0 / 2197.0
+A43 = 7296.0 / 2197.0
+A51 = 439.0 / 216.0
+A52 = -8.0
+A53 = 3680.0 / 513.0
+A54 = -845.0 / 4104.0
+A61 = -8.0 / 27.0
+A62 = 2.0
+A63 = -3544.0 / 2565.0
+A64 = 1859.0 / 4104.0
+A65 = -11.0 / 40.0
+# 5th-order weights (the solution carried forward: local extrapolation)
+B1 = 16.0 / 135.0
+B2 = 0.0
+B3 = 6656.0 / 12825.0
+B4 = 28561.0 / 56430.0
+B5 = -9.0 / 50.0
+B6 = 2.0 / 55.0
+# 4th-order embedded weights
+BH1 = 25.0 / 216.0
+BH2 = 0.0
+BH3 = 1408.0 / 2565.0
+BH4 = 2197.0 / 4104.0
+BH5 = -1.0 / 5.0
+BH6 = 0.0
+# error weights E = B - BH (the local error estimate of the 4th-order solution)
+E1 = B1 - BH1
+E3 = B3 - BH3
+E4 = B4 - BH4
+E5 = B5 - BH5
+E6 = B6 - BH6
+
+# --- step-size control --------------------------------------------------------------------------
+SAFETY = 0.9          # fraction of the optimal step actually taken
+FAC_MIN = 0.2         # largest decrease of h in one go
+FAC_MAX = 5.0         # largest increase of h in one go
+ERR_EXPONENT = -0.2   # -1/(q+1) with q = 4, the order of the error estimate's lower solution
+TWO_OVER_PI = 2.0 / math.pi
+UNIT_ROUNDOFF = 2.220446049250313e-16
+
+
+@njit(cache=True)
+def friction(phi_dot, mu_e, mu_d, tau, eps):
+    """Smoothed dry-friction coefficient f(phi_dot) of Eq 12, opposing rotation (MODEL-NOTES §2)."""
+    return TWO_OVER_PI * math.atan(eps * phi_dot) * ((mu_e - mu_d) / (1.0 + tau * abs(phi_dot)) + mu_d)
+
+
+@njit(cache=True)
+def contact(x, phi, phi_dot, p):
+    """Bit-rock axial force [N] and torque on bit [N·m] of Eqs 13-15 (0 without contact)."""
+    g = x - p[P_S_0] * math.sin(p[P_N_B] * phi)
+    eta = p[P_ETA]
+    if g <= -eta:                                   # Eq 14: no contact
+        return 0.0, 0.0
+    f = friction(phi_dot, p[P_MU_E], p[P_MU_D], p[P_TAU], p[P_EPS])
+    k_c = p[P_K_C]
+    if g >= eta:                                    # Eq 13: contact, F_b = k_c g (Eq 6)
+        force = k_c * g
+        return force, force * (p[P_FRIC_ARM] * f + p[P_CUT])
+    half_band = 0.5 * (g + eta)                     # Eq 15: linear transition over |g| < eta
+    force = k_c * half_band
+    if p[P_CONTINUOUS] != 0.0:
+        return force, force * (p[P_FRIC_ARM] * f + p[P_CUT])
+    return force, k_c * (p[P_FRIC_ARM] * eta * f + p[P_CUT] * half_band)
+
+
+@njit(cache=True)
+def rhs(t, x, x_dot, phi, phi_dot, p):
+    """Time derivative of the state (x, x_dot, phi, phi_dot) at time t (Eqs 7-8 with 13-15)."""
+    force, torque = contact(x, phi, phi_dot, p)
+    phi_mr = p[P_PHI_MR0] + p[P_OMEGA] * t
+    x_ddot = (p[P_F_0] - p[P_C_A] * x_dot - p[P_K_A] * x - force) * p[P_INV_M_A]
+    phi_ddot = (-p[P_C_T] * phi_dot - p[P_K_T] * (phi - phi_mr) - torque) * p[P_INV_I_T]
+    return x_dot, x_ddot, phi_dot, phi_ddot
+
+
+@njit(cache=True)
+def rkf45_attempt(t, y0, y1, y2, y3, k10, k11, k12, k13, h, p):
+    """One RKF45 attempt from (t, y) with k1 = f(t, y) already known.
+
+    Returns (y5_0..3, err_0..3): the 5th-order solution and the difference between the 5th- and
+    4th-order solutions (an estimate of the 4th-order local error).
+    """
+    k20, k21, k22, k23 = rhs(t + C2 * h,
+                             y0 + h * A21 * k10, y1 + h * A21 * k11,
+                             y2 + h * A21 * k12, y3 + h * A21 * k13, p)
+    k30, k31, k32, k33 = rhs(t + C3 * h,
+                             y0 + h * (A31 * k10 + A32 * k20), y1 + h * (A31 * k11 + A32 * k21),
+                             y2 + h * (A31 * k12 + A32 * k22), y3 + h * (A31 * k13 + A32 * k23), p)
+    k40, k41, k42, k43 = rhs(t + C4 * h,
+                             y0 + h * (A41 * k10 + A42 * k20 + A43 * k30),
+                             y1 + h * (A41 * k11 + A42 * k21 + A43 * k31),
+                             y2 + h * (A41 * k12 + A42 * k22 + A43 * k32),
+                             y3 + h * (A41 * k13 + A42 * k23 + A43 * k33), p)
+    k50, k51, k52, k53 = rhs(t + C5 * h,
+                             y0 + h * (A51 * k10 + A52 * k20 + A53 * k30 + A54 * k40),
+                             y1 + h * (A51 * k11 + A52 * k21 + A53 * k31 + A54 * k41),
+                             y2 + h * (A51 * k12 + A52 * k22 + A53 * k32 + A54 * k42),
+                             y3 + h * (A51 * k13 + A52 * k23 + A53 * k33 + A54 * k43), p)
+    k60, k61, k62, k63 = rhs(t + C6 * h,
+                             y0 + h * (A61 * k10 + A62 * k20 + A63 * k30 + A64 * k40 + A65 * k50),
+                             y1 + h * (A61 * k11 + A62 * k21 + A63 * k31 + A64 * k41 + A65 * k51),
+                             y2 + h * (A61 * k12 + A62 * k22 + A63 * k32 + A64 * k42 + A65 * k52),
+                             y3 + h * (A61 * k13 + A62 * k23 + A63 * k33 + A64 * k43 + A65 * k53), p)
+    n0 = y0 + h * (B1 * k10 + B3 * k30 + B4 * k40 + B5 * k50 + B6 * k60)
+    n1 = y1 + h * (B1 * k11 + B3 * k31 + B4 * k41 + B5 * k51 + B6 * k61)
+    n2 = y2 + h * (B1 * k12 + B3 * k32 + B4 * k42 + B5 * k52 + B6 * k62)
+    n3 = y3 + h * (B1 * k13 + B3 * k33 + B4 * k43 + B5 * k53 + B6 * k63)
+    e0 = h * (E1 * k10 + E3 * k30 + E4 * k40 + E5 * k50 + E6 * k60)
+    e1 = h * (E1 * k11 + E3 * k31 + E4 * k41 + E5 * k51 + E6 * k61)
+    e2 = h * (E1 * k12 + E3 * k32 + E4 * k42 + E5 * k52 + E6 * k62)
+    e3 = h * (E1 * k13 + E3 * k33 + E4 * k43 + E5 * k53 + E6 * k63)
+    return n0, n1, n2, n3, e0, e1, e2, e3
+
+
+@njit(cache=True)
+def _scaled(err, a, b, rtol, atol):
+    s = err / (atol + rtol * max(abs(a), abs(b)))
+    return s * s
+
+
+@njit(cache=True)
+def error_norm(e0, e1, e2, e3, y0, y1, y2, y3, n0, n1, n2, n3, rtol, atol):
+    """RMS norm of the error scaled by atol + rtol max(|y_old|, |y_new|), componentwise."""
+    s = (_scaled(e0, y0, n0, rtol, atol) + _scaled(e1, y1, n1, rtol, atol)
+         + _scaled(e2, y2, n2, rtol, atol) + _scaled(e3, y3, n3, rtol, atol))
+    return math.sqrt(0.25 * s)
+
+
+@njit(cache=True)
+def hermite(theta, h, a, da, b, db):
+    """Cubic Hermite interpolant on [0, h] at theta in [0, 1] from values and slopes at both ends."""
+    t2 = theta * theta
+    t3 = t2 * theta
+    return ((2.0 * t3 - 3.0 * t2 + 1.0) * a + (t3 - 2.0 * t2 + theta) * h * da
+            + (-2.0 * t3 + 3.0 * t2) * b + (t3 - t2) * h * db)
+
+
+@njit(cache=True)
+def hermite_extremum(h, a, da, b, db):
+    """(theta, value) of the interior extremum of the cubic Hermite interpolant on [0, h].
+
+    Called when the slope changes sign between the ends, so the quadratic derivative has exactly
+    one root in (0, 1); falls back to the better end point if round-off hides it.
+    """
+    # d/dtheta of the interpolant: qa theta^2 + qb theta + qc
+    qa = 6.0 * (a - b) + 3.0 * h * (da + db)
+    qb = -6.0 * (a - b) - 4.0 * h * da - 2.0 * h * db
+    qc = h * da
+    theta = -1.0
+    if abs(qa) < 1e-300:
+        if qb != 0.0:
+            theta = -qc / qb
+    else:
+        disc = qb * qb - 4.0 * qa * qc
+        if disc >= 0.0:
+            sq = math.sqrt(disc)
+            q = -0.5 * (qb + sq) if qb >= 0.0 else -0.5 * (qb - sq)   # stable quadratic roots
+            r1 = q / qa
+            r2 = qc / q if q != 0.0 else -1.0
+            theta = r1 if 0.0 <= r1 <= 1.0 else r2
+    if not 0.0 <= theta <= 1.0:
+        return (0.0, a) if abs(da) < abs(db) else (1.0, b)
+    return theta, hermite(theta, h, a, da, b, db)
+
+
+@njit(cache=True)
+def _push_peak(buf, count, value):
+    buf[count % buf.shape[0]] = value
+
+
+@njit(cache=True)
+def _extrema(obs, s, tw):
+    obs[O_X_MAX] = max(obs[O_X_MAX], s[0])
+    obs[O_X_MIN] = min(obs[O_X_MIN], s[0])
+    obs[O_XD_MAX] = max(obs[O_XD_MAX], s[1])
+    obs[O_XD_MIN] = min(obs[O_XD_MIN], s[1])
+    obs[O_PD_MAX] = max(obs[O_PD_MAX], s[3])
+    obs[O_PD_MIN] = min(obs[O_PD_MIN], s[3])
+    obs[O_TW_MAX] = max(obs[O_TW_MAX], tw)
+    obs[O_TW_MIN] = min(obs[O_TW_MIN], tw)
+
+
+@njit(cache=True)
+def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd):
+    """Fold the accepted step [t0, t0 + h] into the observers (window t >= t_transient).
+
+    s0, s1: states (x, x_dot, phi, phi_dot) at both ends; d0, d1: their time derivatives.
+    """
+    t1 = t0 + h
+    if t1 < t_transient:
+        return
+    ta = max(t0, t_transient)          # start of the part of the step inside the window
+    dt_in = t1 - ta
+    omega = p[P_OMEGA]
+    eta = p[P_ETA]
+    first = obs[O_WINDOW] == 0.0 and t0 < t_transient   # step straddling the window start
+    tw1 = p[P_PHI_MR0] + omega * t1 - s1[2]
+    tw0 = p[P_PHI_MR0] + omega * t0 - s0[2]
+    g0 = s0[0] - p[P_S_0] * math.sin(p[P_N_B] * s0[2])
+    g1 = s1[0] - p[P_S_0] * math.sin(p[P_N_B] * s1[2])
+    # end-point extrema; the start point counts when the window opens exactly on it
+    if obs[O_WINDOW] == 0.0 and t0 >= t_transient:
+        _extrema(obs, s0, tw0)
+    _extrema(obs, s1, tw1)
+    # interior extrema from a slope sign change, refined on the cubic Hermite interpolant
+    for comp in (0, 1, 3):
+        i_max = O_X_MAX if comp == 0 else (O_XD_MAX if comp == 1 else O_PD_MAX)
+        i_min = i_max + 1
+        if d0[comp] > 0.0 and d1[comp] <= 0.0:
+            theta, v = hermite_extremum(h, s0[comp], d0[comp], s1[comp], d1[comp])
+            if t0 + theta * h >= t_transient:
+                obs[i_max] = max(obs[i_max], v)
+                if comp == 0:
+                    _push_peak(peaks_x, int(obs[O_N_PEAKS_X]), v)
+                    obs[O_N_PEAKS_X] += 1.0
+                    obs[O_X_PEAK_MAX] = max(obs[O_X_PEAK_MAX], v)
+                elif comp == 3:
+                    _push_peak(peaks_pd, int(obs[O_N_PEAKS_PD]), v)
+                    obs[O_N_PEAKS_PD] += 1.0
+                    obs[O_PD_PEAK_MAX] = max(obs[O_PD_PEAK_MAX], v)
+        elif d0[comp] < 0.0 and d1[comp] >= 0.0:
+            theta, v = hermite_extremum(h, s0[comp], d0[comp], s1[comp], d1[comp])
+            if t0 + theta * h >= t_transient:
+                obs[i_min] = min(obs[i_min], v)
+    # time integrals over the part of the step inside the window (trapezoidal indicators)
+    stuck1 = 1.0 if abs(s1[3]) < stick_thr else 0.0
+    loose1 = 1.0 if g1 < -eta else 0.0
+    if first:
+        stuck0, loose0, twa = stuck1, loose1, tw1
+    else:
+        stuck0 = 1.0 if abs(s0[3]) < stick_thr else 0.0
+        loose0 = 1.0 if g0 < -eta else 0.0
+        twa = tw0
+    obs[O_TW_INT] += 0.5 * (twa + tw1) * dt_in
+    obs[O_STICK_TIME] += 0.5 * (stuck0 + stuck1) * dt_in
+    obs[O_LOSS_TIME] += 0.5 * (loose0 + loose1) * dt_in
+    if stuck1 > 0.0:
+        obs[O_STICK_FLAG] = 1.0
+    if loose1 > 0.0:
+        obs[O_BOUNCE_FLAG] = 1.0
+    obs[O_WINDOW] += dt_in
+
+
+@njit(cache=True)
+def _init_obs(obs):
+    inf = np.inf
+    for i in range(N_OBS):
+        obs[i] = 0.0
+    for i in (O_X_MAX, O_XD_MAX, O_PD_MAX, O_TW_MAX, O_X_PEAK_MAX, O_PD_PEAK_MAX):
+        obs[i] = -inf
+    for i in (O_X_MIN, O_XD_MIN, O_PD_MIN, O_TW_MIN, O_H_MIN):
+        obs[i] = inf
+
+
+@njit(cache=True)
+def _sample(t0, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k):
+    """Fill the samples whose times fall in (t0, t0 + h]; returns the next sample index."""
+    n = samples.shape[0]
+    t1 = t0 + h
+    while k < n:
+        tk = sample_t0 + k * sample_dt
+        if tk > t1 and not last:
+            break
+        theta = min(max((tk - t0) / h, 0.0), 1.0)
+        for c in range(4):
+            samples[k, c] = hermite(theta, h, s0[c], d0[c], s1[c], d1[c])
+        k += 1
+    return k
+
+
+@njit(cache=True)
+def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, max_steps,
+              stick_thr, obs, peaks_x, peaks_pd, y_final, sample_t0, sample_dt, samples):
+    """Integrate from t = 0 to t_end; fill obs, the peak ring buffers, y_final and samples.
+
+    method: METHOD_RKF45. h_init <= 0 picks a first step from the initial slope.
+    samples: float64[n, 4] filled at t = sample_t0 + k sample_dt (n = 0 for none).
+    Returns a STATUS_* code; obs[O_T_FINAL] and y_final hold where it stopped.
+    """
+    _init_obs(obs)
+    s0 = np.empty(4)
+    d0 = np.empty(4)
+    s1 = np.empty(4)
+    d1 = np.empty(4)
+    for c in range(4):
+        s0[c] = y_init[c]
+    t = 0.0
+    d0[0], d0[1], d0[2], d0[3] = rhs(t, s0[0], s0[1], s0[2], s0[3], p)
+    n_rhs = 1
+    if h_init > 0.0:
+        h = h_init
+    else:   # first guess: 1 % of the time over which y changes by its own scale (Hairer I, II.4)
+        num = 0.0
+        den = 0.0
+        for c in range(4):
+            sc = atol + rtol * abs(s0[c])
+            num += (s0[c] / sc) ** 2
+            den += (d0[c] / sc) ** 2
+        h = 0.01 * math.sqrt(num / den) if num > 1e-10 and den > 1e-10 else 1e-6
+    h = min(h, h_max, t_end)
+    k_sample = 0
+    n_acc = 0
+    n_rej = 0
+    status = STATUS_OK
+    rejected_last = False
+    if not (math.isfinite(d0[0]) and math.isfinite(d0[1]) and math.isfinite(d0[2])
+            and math.isfinite(d0[3])):
+        status = STATUS_NONFINITE
+    while status == STATUS_OK and t < t_end:
+        if n_acc + n_rej >= max_steps:
+            status = STATUS_MAX_STEPS
+            break
+        last = False
+        if t + h >= t_end:
+            h = t_end - t
+            last = True
+        if h < 16.0 * UNIT_ROUNDOFF * max(abs(t), 1.0):
+            status = STATUS_STEP_TOO_SMALL
+            break
+        n0, n1, n2, n3, e0, e1, e2, e3 = rkf45_attempt(
+            t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], h, p)
+        n_rhs += 5
+        err = error_norm(e0, e1, e2, e3, s0[0], s0[1], s0[2], s0[3], n0, n1, n2, n3, rtol, atol)
+        if not math.isfinite(err):
+            n_rej += 1
+            h *= FAC_MIN
+            rejected_last = True
+            continue
+        if err > 1.0:
+            n_rej += 1
+            h *= max(FAC_MIN, SAFETY * err ** ERR_EXPONENT)
+            rejected_last = True
+            continue
+        # accepted: derivative at the new point (the next step's k1, and the slope for observers)
+        t_new = t_end if last else t + h
+        s1[0], s1[1], s1[2], s1[3] = n0, n1, n2, n3
+        d1[0], d1[1], d1[2], d1[3] = rhs(t_new, n0, n1, n2, n3, p)
+        n_rhs += 1
+        if not (math.isfinite(d1[0]) and math.isfinite(d1[1]) and math.isfinite(d1[2])
+                and math.isfinite(d1[3])):
+            status = STATUS_NONFINITE
+            break
+        n_acc += 1
+        obs[O_H_MIN] = min(obs[O_H_MIN], h)
+        obs[O_H_MAX] = max(obs[O_H_MAX], h)
+        observe(t, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd)
+        if k_sample < samples.shape[0]:
+            k_sample = _sample(t, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k_sample)
+        t = t_new
+        for c in range(4):
+            s0[c] = s1[c]
+            d0[c] = d1[c]
+        # next step size; no growth right after a rejection
+        fac = FAC_MAX if err == 0.0 else min(FAC_MAX, max(FAC_MIN, SAFETY * err ** ERR_EXPONENT))
+        if rejected_last:
+            fac = min(fac, 1.0)
+        rejected_last = False
+        h = min(h * fac, h_max)
+    for c in range(4):
+        y_final[c] = s0[c]
+    obs[O_T_FINAL] = t
+    obs[O_N_ACCEPTED] = n_acc
+    obs[O_N_REJECTED] = n_rej
+    obs[O_N_RHS] = n_rhs
+    return status
+
+
+@njit(cache=True)
+def rkf45_fixed(p, y_init, t_end, n_steps, out5, out4):
+    """Fixed-step RKF45 from t = 0 (tests of the convergence order): 5th- and 4th-order ends."""
+    h = t_end / n_steps
+    y0, y1, y2, y3 = y_init[0], y_init[1], y_init[2], y_init[3]
+    z0, z1, z2, z3 = y0, y1, y2, y3
+    for i in range(n_steps):
+        t = i * h
+        k10, k11, k12, k13 = rhs(t, y0, y1, y2, y3, p)
+        n0, n1, n2, n3, _, _, _, _ = rkf45_attempt(t, y0, y1, y2, y3, k10, k11, k12, k13, h, p)
+        y0, y1, y2, y3 = n0, n1, n2, n3
+        k10, k11, k12, k13 = rhs(t, z0, z1, z2, z3, p)
+        n0, n1, n2, n3, e0, e1, e2, e3 = rkf45_attempt(t, z0, z1, z2, z3, k10, k11, k12, k13, h, p)
+        z0, z1, z2, z3 = n0 - e0, n1 - e1, n2 - e2, n3 - e3
+    out5[0], out5[1], out5[2], out5[3] = y0, y1, y2, y3
+    out4[0], out4[1], out4[2], out4[3] = z0, z1, z2, z3

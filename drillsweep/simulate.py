@@ -1,0 +1,400 @@
+"""One simulation: validate, allocate, call the kernel, turn its status and observers into a result.
+
+>>> import drillsweep
+>>> r = drillsweep.simulate("stick-slip")          # Table 4, 300 s, first 250 s discarded
+>>> r.stick_slip, r.bit_bounce
+(True, False)
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import time
+from dataclasses import dataclass, field, fields, replace
+
+import numpy as np
+
+from . import _kernel as K
+from .errors import InputError
+from .params import Coefficients, Params, derive
+from .presets import scenario as get_scenario
+
+STATE_NAMES = ("x", "x_dot", "phi", "phi_dot")
+TWO_PI = 2.0 * math.pi
+
+
+class Status(enum.IntEnum):
+    """How an integration ended; ``message`` is what the user sees."""
+
+    OK = K.STATUS_OK
+    MAX_STEPS = K.STATUS_MAX_STEPS
+    STEP_TOO_SMALL = K.STATUS_STEP_TOO_SMALL
+    NONFINITE = K.STATUS_NONFINITE
+
+    @property
+    def message(self) -> str:
+        return {
+            Status.OK: "ok",
+            Status.MAX_STEPS: "step budget exhausted before t_end; raise max_steps or loosen rtol/atol",
+            Status.STEP_TOO_SMALL: "step size fell below round-off; the problem may be too stiff "
+                                   "for these tolerances",
+            Status.NONFINITE: "the state became infinite or NaN",
+        }[self]
+
+
+@dataclass(frozen=True)
+class Settings:
+    """How to integrate and what to observe. Times in s, thresholds in SI.
+
+    Attributes:
+        t_end: end of the simulated span [s] (the start is always t = 0).
+        transient: start of the analysis window [s]; observers see t >= transient.
+        rtol, atol: relative and absolute error tolerances of the RKF45 controller.
+        max_step: largest step [s]; keeps observers from stepping over short events.
+        max_steps: budget of step attempts (accepted + rejected).
+        stick_threshold: |phi_dot| below this counts as stuck [rad/s] (MODEL-NOTES §4: 10/eps).
+        transition: ``"printed"`` (Eq. 15 as printed) or ``"continuous"`` (MODEL-NOTES §3).
+        max_peaks: how many of the last peaks of x and phi_dot are kept.
+        method: the stepper; ``"rkf45"``.
+    """
+
+    t_end: float = 300.0
+    transient: float = 250.0
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_step: float = 0.01
+    max_steps: int = 200_000_000
+    stick_threshold: float = 1e-3
+    transition: str = "printed"
+    max_peaks: int = 64
+    method: str = "rkf45"
+
+    def __post_init__(self) -> None:
+        for name in ("t_end", "rtol", "atol", "max_step", "stick_threshold"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InputError(f"{name} must be a positive finite number, got {v!r}")
+        if not (isinstance(self.transient, (int, float)) and math.isfinite(self.transient)
+                and 0.0 <= self.transient < self.t_end):
+            raise InputError(f"transient={self.transient!r} s must satisfy 0 <= transient < "
+                             f"t_end={self.t_end!r} s")
+        if self.rtol < 1e-13:
+            raise InputError(f"rtol={self.rtol!r} is below what double precision can honour (1e-13)")
+        for name in ("max_steps", "max_peaks"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise InputError(f"{name} must be a positive integer, got {v!r}")
+        if self.transition not in ("printed", "continuous"):
+            raise InputError(f"transition must be 'printed' or 'continuous', got {self.transition!r}")
+        if self.method != "rkf45":
+            raise InputError(f"unknown method {self.method!r} (known: rkf45)")
+
+    def replace(self, **changes: object) -> Settings:
+        names = {f.name for f in fields(Settings)}
+        for key in changes:
+            if key not in names:
+                raise InputError(f"unknown setting {key!r} (known: {', '.join(sorted(names))})")
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict[str, object]:
+        return {f.name: getattr(self, f.name) for f in fields(Settings)}
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Uniformly sampled solution (cubic Hermite dense output between accepted steps), SI."""
+
+    t: np.ndarray        # [s]
+    x: np.ndarray        # [m]
+    x_dot: np.ndarray    # [m/s]
+    phi: np.ndarray      # [rad]
+    phi_dot: np.ndarray  # [rad/s]
+    phi_mr: np.ndarray   # [rad]
+    twist: np.ndarray    # phi_mr - phi [rad]
+    gap: np.ndarray      # g = x - s_0 sin(n_b phi) [m]; contact for g >= eta, none for g <= -eta
+
+    UNITS = {"t": "s", "x": "m", "x_dot": "m/s", "phi": "rad", "phi_dot": "rad/s",
+             "phi_mr": "rad", "twist": "rad", "gap": "m"}
+    LONG_NAMES = {"t": "time", "x": "axial bit displacement (downward)",
+                  "x_dot": "axial bit velocity", "phi": "bit angle", "phi_dot": "bit angular velocity",
+                  "phi_mr": "rotary-table angle", "twist": "twist phi_mr - phi",
+                  "gap": "bit-formation penetration x - s_0 sin(n_b phi)"}
+
+    def columns(self) -> dict[str, np.ndarray]:
+        return {f.name: getattr(self, f.name) for f in fields(Trajectory)}
+
+
+@dataclass(frozen=True)
+class Result:
+    """The outcome of :func:`simulate`: what was run, how it ended, and the observed metrics.
+
+    Metrics are over the analysis window [transient, t_end], SI units. Extrema of x, x_dot and
+    phi_dot include interior extrema located on the cubic Hermite interpolant of each step.
+    """
+
+    params: Params
+    coefficients: Coefficients
+    settings: Settings
+    initial_state: tuple[float, float, float, float]
+    phi_mr0: float
+    status: Status
+    t_reached: float
+    x_max: float
+    x_min: float
+    x_dot_max: float
+    x_dot_min: float
+    phidot_max: float
+    phidot_min: float
+    twist_max: float
+    twist_min: float
+    twist_mean: float
+    stick_fraction: float
+    contact_loss_fraction: float
+    stick_slip: bool
+    bit_bounce: bool
+    x_peak_max: float
+    phidot_peak_max: float
+    n_peaks_x: int
+    n_peaks_phidot: int
+    peaks_x: np.ndarray
+    peaks_phidot: np.ndarray
+    final_state: np.ndarray
+    phi_mr_end: float
+    steps: int
+    rejected_steps: int
+    rhs_evals: int
+    h_min: float
+    h_max: float
+    wall_time: float
+    trajectory: Trajectory | None = field(default=None, repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == Status.OK
+
+    @property
+    def twist_amplitude(self) -> float:
+        """Half the range of phi_mr - phi over the window [rad]."""
+        return 0.5 * (self.twist_max - self.twist_min)
+
+    def handover(self) -> tuple[np.ndarray, float]:
+        """Initial state and table angle for a followed continuation point.
+
+        phi and phi_mr are shifted together by the same multiple of 2π: the equations depend on
+        phi only through sin(n_b phi) (n_b integer) and phi - phi_mr, so the motion is unchanged,
+        while keeping |phi| small keeps the rtol-scaled error control on phi the same at every
+        point of a branch.
+        """
+        turns = math.floor(self.final_state[2] / TWO_PI)
+        state = self.final_state.copy()
+        state[2] -= turns * TWO_PI
+        return state, self.phi_mr_end - turns * TWO_PI
+
+    def metrics(self) -> dict[str, object]:
+        """The scalar metrics as plain Python values (JSON-ready)."""
+        return {
+            "status": self.status.name.lower(), "status_code": int(self.status),
+            "message": self.status.message,
+            "t_end": self.settings.t_end, "transient": self.settings.transient,
+            "t_reached": self.t_reached,
+            "x_max": self.x_max, "x_min": self.x_min,
+            "x_dot_max": self.x_dot_max, "x_dot_min": self.x_dot_min,
+            "phidot_max": self.phidot_max, "phidot_min": self.phidot_min,
+            "twist_mean": self.twist_mean, "twist_amplitude": self.twist_amplitude,
+            "twist_max": self.twist_max, "twist_min": self.twist_min,
+            "stick_fraction": self.stick_fraction,
+            "contact_loss_fraction": self.contact_loss_fraction,
+            "stick_slip": self.stick_slip, "bit_bounce": self.bit_bounce,
+            "x_peak_max": self.x_peak_max, "phidot_peak_max": self.phidot_peak_max,
+            "n_peaks_x": self.n_peaks_x, "n_peaks_phidot": self.n_peaks_phidot,
+            "steps": self.steps, "rejected_steps": self.rejected_steps,
+            "rhs_evals": self.rhs_evals, "h_min": self.h_min, "h_max": self.h_max,
+            "wall_time": self.wall_time,
+            "initial_state": list(self.initial_state), "phi_mr0": self.phi_mr0,
+            "final_state": [float(v) for v in self.final_state], "phi_mr_end": self.phi_mr_end,
+        }
+
+    def to_dict(self) -> dict[str, object]:
+        """Metrics plus everything needed to rerun: parameters, coefficients, settings."""
+        out = self.metrics()
+        out["peaks_x"] = [float(v) for v in self.peaks_x]
+        out["peaks_phidot"] = [float(v) for v in self.peaks_phidot]
+        out["params"] = self.params.to_dict()
+        out["coefficients"] = self.coefficients.to_dict()
+        out["settings"] = self.settings.to_dict()
+        return out
+
+
+def kernel_params(c: Coefficients, phi_mr0: float = 0.0, transition: str = "printed") -> np.ndarray:
+    """The float64 parameter vector the kernel reads (layout: the ``P_*`` constants)."""
+    p = np.empty(K.N_PARAMS)
+    p[K.P_INV_M_A] = 1.0 / c.m_a
+    p[K.P_C_A] = c.c_a
+    p[K.P_K_A] = c.k_a
+    p[K.P_K_C] = c.k_c
+    p[K.P_F_0] = c.F_0
+    p[K.P_INV_I_T] = 1.0 / c.I_t
+    p[K.P_C_T] = c.c_t
+    p[K.P_K_T] = c.k_t
+    p[K.P_OMEGA] = c.omega_mr
+    p[K.P_PHI_MR0] = phi_mr0
+    p[K.P_FRIC_ARM] = 2.0 / 3.0 * c.r_h
+    p[K.P_CUT] = c.cut
+    p[K.P_S_0] = c.s_0
+    p[K.P_N_B] = c.n_b
+    p[K.P_MU_E] = c.mu_e
+    p[K.P_MU_D] = c.mu_d
+    p[K.P_TAU] = c.tau
+    p[K.P_EPS] = c.eps
+    p[K.P_ETA] = c.eta
+    p[K.P_CONTINUOUS] = 1.0 if transition == "continuous" else 0.0
+    return p
+
+
+def check_state(values: object, what: str = "initial state") -> tuple[float, float, float, float]:
+    """Four finite floats (x [m], x_dot [m/s], phi [rad], phi_dot [rad/s]) or an InputError."""
+    try:
+        out = tuple(float(v) for v in values)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise InputError(f"{what} must be four numbers x,x_dot,phi,phi_dot, got {values!r}") from None
+    if len(out) != 4 or not all(math.isfinite(v) for v in out):
+        raise InputError(f"{what} must be four finite numbers x,x_dot,phi,phi_dot, got {values!r}")
+    return out  # type: ignore[return-value]
+
+
+def resolve(model: str | Params, settings: Settings | None = None, **changes: object
+            ) -> tuple[Params, Settings]:
+    """Parameters and settings from a scenario name or ``Params``, with optional overrides.
+
+    Keyword changes go to the parameters if they name a parameter field, else to the settings.
+    A scenario name brings its own window (t_end, transient) unless ``settings`` is given.
+    """
+    if isinstance(model, str):
+        sc = get_scenario(model)
+        params = sc.params
+        base = settings or Settings(t_end=sc.t_end, transient=sc.transient)
+    elif isinstance(model, Params):
+        params = model
+        base = settings or Settings()
+    else:
+        raise InputError(f"expected a scenario name or Params, got {type(model).__name__}")
+    param_changes = {k: v for k, v in changes.items() if k in params.to_dict()}
+    setting_changes = {k: v for k, v in changes.items() if k not in param_changes}
+    if "materials" in param_changes:
+        params = params.with_materials(str(param_changes.pop("materials")))
+    if param_changes:
+        params = params.replace(**param_changes)
+    if setting_changes:
+        base = base.replace(**setting_changes)
+    return params, base
+
+
+def simulate(model: str | Params = "normal", *, settings: Settings | None = None,
+             initial_state=(0.0, 0.0, 0.0, 0.0), phi_mr0: float = 0.0,
+             sample_dt: float | None = None, sample_from: float = 0.0,
+             **changes: object) -> Result:
+    """Simulate the two-DOF drill-string model and observe it over the analysis window.
+
+    Args:
+        model: a scenario name (``normal``, ``stick-slip``, ``bit-bounce``,
+            ``stick-slip-bit-bounce``, ``length-sweep``, ``frequency-sweep``) or a :class:`Params`.
+        settings: integration settings; default: the scenario's window and :class:`Settings`.
+        initial_state: (x [m], x_dot [m/s], phi [rad], phi_dot [rad/s]) at t = 0.
+        phi_mr0: rotary-table angle at t = 0 [rad]; phi_mr(t) = phi_mr0 + omega_mr t.
+        sample_dt: if given, also return a :class:`Trajectory` sampled every ``sample_dt`` s
+            from ``sample_from`` to t_end.
+        **changes: parameter fields in SI (``l_dp=780.0``, ``materials="steel"``) or settings
+            (``t_end=20.0``, ``rtol=1e-10``).
+
+    Returns:
+        a :class:`Result`; a failed integration has ``status != Status.OK`` and metrics up to
+        where it stopped (it does not raise).
+    """
+    params, settings = resolve(model, settings, **changes)
+    y0 = np.array(check_state(initial_state), dtype=np.float64)
+    if not math.isfinite(phi_mr0):
+        raise InputError(f"phi_mr0 must be finite, got {phi_mr0!r}")
+    coeffs = derive(params)
+    p = kernel_params(coeffs, phi_mr0, settings.transition)
+    if sample_dt is not None:
+        if not (math.isfinite(sample_dt) and sample_dt > 0):
+            raise InputError(f"sample_dt must be a positive number of seconds, got {sample_dt!r}")
+        if not 0.0 <= sample_from < settings.t_end:
+            raise InputError(f"sample_from={sample_from!r} s must lie in [0, t_end)")
+        n_samples = int(math.floor((settings.t_end - sample_from) / sample_dt + 1e-9)) + 1
+        samples = np.full((n_samples, 4), np.nan)
+    else:
+        samples = np.empty((0, 4))
+    obs = np.empty(K.N_OBS)
+    peaks_x = np.full(settings.max_peaks, np.nan)
+    peaks_pd = np.full(settings.max_peaks, np.nan)
+    y_final = np.empty(4)
+    start = time.perf_counter()
+    code = K.integrate(K.METHOD_RKF45, p, y0, float(settings.t_end), float(settings.transient),
+                       float(settings.rtol), float(settings.atol), float(settings.max_step), 0.0,
+                       settings.max_steps, float(settings.stick_threshold), obs, peaks_x, peaks_pd,
+                       y_final, float(sample_from), float(sample_dt or 0.0), samples)
+    wall = time.perf_counter() - start
+    trajectory = _trajectory(samples, sample_from, sample_dt, coeffs, phi_mr0) if sample_dt else None
+    return _result(params, coeffs, settings, y0, phi_mr0, Status(code), obs, peaks_x, peaks_pd,
+                   y_final, wall, trajectory)
+
+
+def _ordered_peaks(buf: np.ndarray, count: int) -> np.ndarray:
+    """The ring buffer in time order (oldest kept peak first), NaN-padded at the end."""
+    cap = buf.shape[0]
+    if count <= cap:
+        return buf.copy()
+    start = count % cap
+    return np.concatenate([buf[start:], buf[:start]])
+
+
+def _finite_or_nan(v: float) -> float:
+    return float(v) if math.isfinite(v) else math.nan
+
+
+def _result(params, coeffs, settings, y0, phi_mr0, status, obs, peaks_x, peaks_pd, y_final,
+            wall, trajectory) -> Result:
+    window = obs[K.O_WINDOW]
+    t_reached = float(obs[K.O_T_FINAL])
+    return Result(
+        params=params, coefficients=coeffs, settings=settings,
+        initial_state=tuple(float(v) for v in y0), phi_mr0=float(phi_mr0), status=status,
+        t_reached=t_reached,
+        x_max=_finite_or_nan(obs[K.O_X_MAX]), x_min=_finite_or_nan(obs[K.O_X_MIN]),
+        x_dot_max=_finite_or_nan(obs[K.O_XD_MAX]), x_dot_min=_finite_or_nan(obs[K.O_XD_MIN]),
+        phidot_max=_finite_or_nan(obs[K.O_PD_MAX]), phidot_min=_finite_or_nan(obs[K.O_PD_MIN]),
+        twist_max=_finite_or_nan(obs[K.O_TW_MAX]), twist_min=_finite_or_nan(obs[K.O_TW_MIN]),
+        twist_mean=float(obs[K.O_TW_INT] / window) if window > 0 else math.nan,
+        stick_fraction=float(obs[K.O_STICK_TIME] / window) if window > 0 else math.nan,
+        contact_loss_fraction=float(obs[K.O_LOSS_TIME] / window) if window > 0 else math.nan,
+        stick_slip=bool(obs[K.O_STICK_FLAG]), bit_bounce=bool(obs[K.O_BOUNCE_FLAG]),
+        x_peak_max=_finite_or_nan(obs[K.O_X_PEAK_MAX]),
+        phidot_peak_max=_finite_or_nan(obs[K.O_PD_PEAK_MAX]),
+        n_peaks_x=int(obs[K.O_N_PEAKS_X]), n_peaks_phidot=int(obs[K.O_N_PEAKS_PD]),
+        peaks_x=_ordered_peaks(peaks_x, int(obs[K.O_N_PEAKS_X])),
+        peaks_phidot=_ordered_peaks(peaks_pd, int(obs[K.O_N_PEAKS_PD])),
+        final_state=y_final.copy(), phi_mr_end=float(phi_mr0 + coeffs.omega_mr * t_reached),
+        steps=int(obs[K.O_N_ACCEPTED]), rejected_steps=int(obs[K.O_N_REJECTED]),
+        rhs_evals=int(obs[K.O_N_RHS]), h_min=_finite_or_nan(obs[K.O_H_MIN]),
+        h_max=_finite_or_nan(obs[K.O_H_MAX]), wall_time=wall, trajectory=trajectory,
+    )
+
+
+def _trajectory(samples, sample_from, sample_dt, coeffs: Coefficients, phi_mr0) -> Trajectory:
+    t = sample_from + sample_dt * np.arange(samples.shape[0])
+    x, x_dot, phi, phi_dot = (samples[:, i].copy() for i in range(4))
+    phi_mr = phi_mr0 + coeffs.omega_mr * t
+    return Trajectory(t=t, x=x, x_dot=x_dot, phi=phi, phi_dot=phi_dot, phi_mr=phi_mr,
+                      twist=phi_mr - phi, gap=x - coeffs.s_0 * np.sin(coeffs.n_b * phi))
+
+
+def warm_up() -> float:
+    """Compile the kernel or load it from numba's cache; returns the seconds it took.
+
+    Called in the parent process before workers start, so they only read the cache.
+    """
+    start = time.perf_counter()
+    simulate("normal", t_end=0.01, transient=0.0, sample_dt=0.005)
+    return time.perf_counter() - start
