@@ -211,28 +211,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _save_trajectory(args: argparse.Namespace, result) -> None:
-    from .provenance import root_attributes
-    from .simulate import Trajectory
     from .store import write_trajectory
 
     spec = {"kind": "trajectory", "scenario": args.scenario, "params": result.params.to_dict(),
             "settings": result.settings.to_dict(), "initial_state": list(result.initial_state),
             "phi_mr0": result.phi_mr0, "sample_dt": args.sample_dt, "sample_from": args.sample_from}
-    attrs: dict[str, object] = root_attributes(spec, f"drillsweep simulate --scenario {args.scenario}")
-    from .provenance import canonical_json
-
-    attrs.update({
-        "kind": "trajectory", "scenario": args.scenario, "materials": result.params.materials,
-        "t_end": result.settings.t_end, "transient": result.settings.transient,
-        "rtol": result.settings.rtol, "atol": result.settings.atol,
-        "initial_state": list(result.initial_state), "s_0": result.coefficients.s_0,
-        "eta": result.coefficients.eta, "omega_mr": result.coefficients.omega_mr,
-        "params_json": canonical_json(result.params.to_dict()),
-        "coefficients_json": canonical_json(result.coefficients.to_dict()),
-        "metrics_json": canonical_json(result.metrics()),
-    })
-    write_trajectory(args.save, result.trajectory.columns(), Trajectory.UNITS,
-                     Trajectory.LONG_NAMES, attrs, overwrite=args.overwrite)
+    write_trajectory(args.save, result, args.scenario, spec, overwrite=args.overwrite)
 
 
 def _print_summary(name: str, r) -> None:

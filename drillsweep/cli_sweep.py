@@ -1,9 +1,531 @@
-"""Sweep subcommands of the CLI (length, frequency, run, info)."""
+"""Sweep subcommands: ``length``, ``frequency``, ``attractors``, ``run`` (TOML specs), ``info``.
+
+A TOML spec is translated into the same arguments the command line takes and parsed by the same
+parser, so a spec and a command line mean exactly the same thing. All specs of a ``run`` are
+resolved and validated before the first point is computed.
+"""
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+from .cli import (
+    EXIT_FAILED_POINTS, EXIT_INTERRUPTED, EXIT_OK, _argtype, add_integration_options,
+    add_model_options, emit_json, integration_changes, model_changes, state_tuple,
+)
+from .errors import InputError
+
+
+@_argtype
+def jobs_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise InputError(f"--jobs takes a positive integer, got {text!r}") from None
+    if n < 1:
+        raise InputError(f"--jobs must be at least 1, got {n}")
+    return n
+
+
+def _add_run_options(p: argparse.ArgumentParser) -> None:
+    """Options that change how a sweep runs, not what it computes (not part of the spec hash)."""
+    p.add_argument("--jobs", type=jobs_count, default=None, metavar="N",
+                   help="worker processes (default: all cores)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true",
+                      help="continue an interrupted run of the same spec in --out")
+    mode.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.add_argument("--quiet", action="store_true", help="no progress bar; one summary line")
+
+
+def _add_sweep_common(p: argparse.ArgumentParser, scenario: str) -> None:
+    add_model_options(p, scenario, operating=False)
+    p.add_argument("--wob", action="append", default=None, metavar="FORCE",
+                   help="weight on bit, repeatable: bare number in lbf, or suffix lbf, kN, N "
+                        "(default: the preset's)")
+    p.add_argument("--ic-state", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
+                   help="initial state of restarted points and of each line's first point "
+                        "(default zeros)")
+    add_integration_options(p)
+    p.add_argument("--max-peaks", type=int, default=None, metavar="N",
+                   help="peaks of x and phi_dot stored per point (64)")
+    p.add_argument("--out", default=None, metavar="FILE.h5",
+                   help="results file (default: a name derived from the command)")
+    _add_run_options(p)
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
-    """Register the sweep subcommands."""
+    p = sub.add_parser(
+        "length", help="drill-pipe length sweep (Section 4.1, Figs 9-14)",
+        description="Sweep the drill-pipe length l_dp at fixed WOB and rotary speed, from the "
+                    "length-sweep preset (Tables 3 and 7, n_b = 3), restarted and/or followed.")
+    _add_sweep_common(p, "length-sweep")
+    p.add_argument("--ldp", default="100:10000:20", metavar="START:STOP:STEP",
+                   help="l_dp range [m], STOP included when on the grid (100:10000:20)")
+    p.add_argument("--ic", choices=("restarted", "followed", "both"), default="both",
+                   help="initial conditions: restarted (same start at every point), followed "
+                        "(previous point's final state) or both (default)")
+    speed = p.add_mutually_exclusive_group()
+    speed.add_argument("--rpm", type=float, default=None, help="rotary speed [RPM] (preset: 30)")
+    speed.add_argument("--omega", type=float, default=None, help="rotary speed [rad/s]")
+    p.set_defaults(func=cmd_length, t_end_default=1500.0, transient_default=1400.0)
+
+    p = sub.add_parser(
+        "frequency", help="rotary-speed sweep up and down (Section 4.2, Fig 15)",
+        description="Sweep the rotary speed quasi-statically up and/or down at fixed WOB and l_dp, "
+                    "from the frequency-sweep preset (Tables 3 and 8, n_b = 3, l_dp = 4000 m). "
+                    "With --direction both, the down sweep starts from the up sweep's last point.")
+    _add_sweep_common(p, "frequency-sweep")
+    speed = p.add_mutually_exclusive_group()
+    speed.add_argument("--rpm", default=None, metavar="START:STOP:STEP",
+                       help="speed range [RPM] (10:200:1)")
+    speed.add_argument("--omega", default=None, metavar="START:STOP:STEP",
+                       help="speed range [rad/s]")
+    p.add_argument("--direction", choices=("up", "down", "both"), default="both",
+                   help="increasing, decreasing or both (default)")
+    p.add_argument("--ldp", type=float, default=None, metavar="L",
+                   help="drill-pipe length [m] (preset: 4000)")
+    p.add_argument("--ic", choices=("followed",), default="followed", help=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_frequency, t_end_default=1500.0, transient_default=1400.0)
+
+    p = sub.add_parser(
+        "attractors", help="one point from several initial states (Fig 11)",
+        description="Simulate one parameter set from several initial states and save the "
+                    "trajectories in one file (one group per initial state), to show coexisting "
+                    "attractors.")
+    add_model_options(p, "length-sweep")
+    add_integration_options(p)
+    p.add_argument("--ic", dest="ics", action="append", type=state_tuple, default=None,
+                   metavar="X,XDOT,PHI,PHIDOT", help="an initial state, repeatable (two or more)")
+    p.add_argument("--sample-dt", type=float, default=1e-3, metavar="S",
+                   help="sampling interval [s] (1e-3)")
+    p.add_argument("--sample-from", type=float, default=None, metavar="S",
+                   help="first sample time [s] (default: the transient)")
+    p.add_argument("--out", required=True, metavar="FILE.h5", help="results file")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.add_argument("--quiet", action="store_true", help=argparse.SUPPRESS)
+    p.set_defaults(func=cmd_attractors)
+
+    p = sub.add_parser(
+        "run", help="run sweeps described in a TOML file (sweeps/*.toml)",
+        description="Run the sweeps of a TOML spec (any flag of length, frequency, simulate or "
+                    "attractors as a key; 'include' lists other specs). Every spec is validated "
+                    "before anything runs.")
+    p.add_argument("spec", metavar="SPEC.toml")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the points and an estimate of the work; run nothing")
+    p.add_argument("--out-dir", default="results", metavar="DIR",
+                   help="where relative 'out' paths of the specs go (results)")
+    _add_run_options(p)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("info", help="summarise a results file",
+                       description="Summarise a drillsweep results file: sweeps, sizes, flags, "
+                                   "done and failed points.")
+    p.add_argument("file", metavar="FILE.h5")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(func=cmd_info)
+
+
+# --- resolving a command into a job -------------------------------------------------------------
+
+@dataclass
+class Job:
+    """A resolved, validated unit of work of one command; ``execute`` runs it."""
+
+    kind: str                    # length | frequency | simulate | attractors
+    out: str
+    describe: str
+    n_points: int
+    t_end: float
+    execute: Callable[[argparse.Namespace], int]
+    spec: object = None
+
+
+def _settings_for(args: argparse.Namespace, base_settings):
+    changes = integration_changes(args)
+    changes.setdefault("t_end", args.t_end_default)
+    changes.setdefault("transient", args.transient_default)
+    if getattr(args, "max_peaks", None) is not None:
+        changes["max_peaks"] = args.max_peaks
+    return base_settings.replace(**changes)
+
+
+def _wobs(args: argparse.Namespace, default_N: float) -> list[float]:
+    from .units import parse_force
+
+    if not args.wob:
+        return [default_N]
+    wobs = [parse_force(w) for w in args.wob]
+    for text, w in zip(args.wob, wobs):
+        if w <= 0:
+            raise InputError(f"--wob must be positive, got {text!r}")
+    return wobs
+
+
+def resolve_sweep(args: argparse.Namespace, sweep: str):
+    """The SweepSpec of a ``length`` or ``frequency`` command line."""
+    import numpy as np
+
+    from .simulate import resolve
+    from .sweep import build_spec, omega_values, parse_range
+    from .units import rpm_to_rad_s
+
+    changes = model_changes(args)
+    if sweep == "length":
+        values = parse_range(args.ldp, "--ldp")
+        if args.rpm is not None:
+            changes["omega_mr"] = rpm_to_rad_s(args.rpm)
+        if args.omega is not None:
+            changes["omega_mr"] = args.omega
+    else:
+        values = omega_values(args.rpm, args.omega)
+        if args.ldp is not None:
+            changes["l_dp"] = args.ldp
+    if np.any(values <= 0):
+        raise InputError(f"the {'--ldp' if sweep == 'length' else '--rpm/--omega'} range must be "
+                         f"positive, got values from {values.min():g}")
+    base, settings = resolve(args.scenario, **changes)
+    settings = _settings_for(args, settings)
+    return build_spec(sweep, base, settings, _wobs(args, base.F_b), values, ic=args.ic,
+                      direction=getattr(args, "direction", "both"),
+                      initial_state=args.ic_state or (0.0, 0.0, 0.0, 0.0), scenario=args.scenario)
+
+
+def default_out(args: argparse.Namespace, spec) -> str:
+    from .sweep import _wob_label
+
+    wobs = "-".join(_wob_label(w)[3:] for w in sorted({ln.wob_N for ln in spec.lines}))
+    if spec.sweep == "length":
+        rng = args.ldp.replace(":", "-")
+        return f"length_wob{wobs}_ldp{rng}_{args.ic}.h5"
+    rng = (args.rpm or (f"omega{args.omega}" if args.omega else "10:200:1")).replace(":", "-")
+    return f"frequency_wob{wobs}_rpm{rng}_{args.direction}.h5"
+
+
+def sweep_job(args: argparse.Namespace, sweep: str) -> Job:
+    spec = resolve_sweep(args, sweep)
+    out = args.out or default_out(args, spec)
+    _check_out(out, args)
+    lines = ", ".join(f"{ln.name} ({len(ln.values)})" for ln in spec.lines)
+    return Job(sweep, out, f"{sweep} sweep: {lines}", spec.n_points, spec.settings.t_end,
+               lambda a: execute_sweep(spec, out, a), spec)
+
+
+def _check_out(out: str, args: argparse.Namespace) -> None:
+    from .store import check_writable
+
+    check_writable(out)
+    exists = Path(out).exists()
+    if exists and not (getattr(args, "resume", False) or getattr(args, "overwrite", False)):
+        raise InputError(f"{out} already exists; pass --resume to continue it or --overwrite "
+                         "to replace it")
+    if getattr(args, "resume", False) and not exists:
+        raise InputError(f"--resume: {out} does not exist")
+
+
+def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
+    from .provenance import canonical_json, root_attributes
+    from .units import lbf
+
+    s = spec.settings
+    root = root_attributes(spec.to_dict(), f"drillsweep {spec.sweep} sweep")
+    root.update({
+        "kind": "sweep", "sweep": spec.sweep, "scenario": spec.scenario,
+        "materials": spec.base.materials, "t_end": s.t_end, "transient": s.transient,
+        "rtol": s.rtol, "atol": s.atol, "max_step": s.max_step,
+        "stick_threshold": s.stick_threshold, "transition": s.transition,
+        "method": s.method, "max_peaks": s.max_peaks,
+        "initial_state": list(spec.initial_state),
+        "params_json": canonical_json(spec.base.to_dict()),
+        "groups_json": json.dumps([ln.name for ln in spec.lines]),
+        "history": "",
+    })
+    groups: dict[str, dict] = {}
+    for ln in spec.lines:
+        a: dict[str, object] = {
+            "sweep": spec.sweep, "wob_N": ln.wob_N, "wob_lbf": lbf(ln.wob_N), "ic": ln.ic,
+            "direction": ln.direction, "coordinate": spec.coordinate,
+        }
+        if spec.sweep == "length":
+            a["omega_mr"] = spec.base.omega_mr
+        else:
+            a["l_dp"] = spec.base.l_dp
+        if ln.ic == "followed":
+            a["initial_conditions"] = (
+                f"point k starts from the final state of point k-1; the first point starts from "
+                + (f"the final state of the last point of {ln.start_after}" if ln.start_after
+                   else "the initial_state attribute of the file"))
+        else:
+            a["initial_conditions"] = "every point starts from the initial_state attribute"
+        groups[ln.name] = a
+    return root, groups
+
+
+def execute_sweep(spec, out: str, args: argparse.Namespace, lines: set[str] | None = None) -> int:
+    from .provenance import canonical_json, command_line, now_utc, spec_hash
+    from .store import SweepFile
+    from .sweep import default_jobs, run_sweep
+
+    spec_dict = spec.to_dict()
+    if args.resume:
+        writer = SweepFile.open_resume(out, spec_hash(spec_dict), canonical_json(spec_dict))
+    else:
+        if args.overwrite:
+            Path(out).unlink(missing_ok=True)
+        root, groups = sweep_attributes(spec)
+        writer = SweepFile.create(out, spec, root, groups, spec.settings.max_peaks)
+    with writer:
+        writer.append_history(f"{now_utc()} {command_line()}")
+        try:
+            outcome = run_sweep(spec, writer, n_jobs=args.jobs or default_jobs(), quiet=args.quiet,
+                                lines=lines, label=Path(out).name)
+        except KeyboardInterrupt:
+            writer.append_history(f"{now_utc()} interrupted")
+            print(f"error: interrupted; finished points are in {out}; continue with --resume",
+                  file=sys.stderr)
+            return EXIT_INTERRUPTED
+    print(f"wrote {out}: {outcome.n_computed} points computed in {outcome.wall_time:.1f} s",
+          file=sys.stderr)
+    if outcome.failed:
+        for line, value, reason in outcome.failed:
+            print(f"error: {line} at {spec.coordinate}={value:g}: {reason}", file=sys.stderr)
+        print(f"error: {len(outcome.failed)} point(s) failed (recorded with their status)",
+              file=sys.stderr)
+        return EXIT_FAILED_POINTS
+    return EXIT_OK
+
+
+def cmd_length(args: argparse.Namespace) -> int:
+    return sweep_job(args, "length").execute(args)
+
+
+def cmd_frequency(args: argparse.Namespace) -> int:
+    return sweep_job(args, "frequency").execute(args)
+
+
+# --- attractors (Fig 11) ------------------------------------------------------------------------
+
+def attractors_job(args: argparse.Namespace) -> Job:
+    from .simulate import resolve
+    from .store import check_writable, refuse_existing
+
+    if not args.ics or len(args.ics) < 2:
+        raise InputError("attractors needs at least two --ic X,XDOT,PHI,PHIDOT")
+    params, settings = resolve(args.scenario, **model_changes(args))
+    args.t_end_default, args.transient_default = settings.t_end, settings.transient
+    settings = _settings_for(args, settings)
+    sample_from = settings.transient if args.sample_from is None else args.sample_from
+    if not 0 <= sample_from < settings.t_end:
+        raise InputError(f"--sample-from {sample_from:g} s must lie in [0, t_end)")
+    if not args.sample_dt > 0:
+        raise InputError(f"--sample-dt must be positive, got {args.sample_dt!r}")
+    refuse_existing(args.out, args.overwrite)
+    check_writable(args.out)
+
+    def execute(a: argparse.Namespace) -> int:
+        from .simulate import simulate
+        from .store import write_attractors
+
+        results = [simulate(params, settings=settings, initial_state=ic, sample_dt=args.sample_dt,
+                            sample_from=sample_from) for ic in args.ics]
+        spec = {"kind": "attractors", "scenario": args.scenario, "params": params.to_dict(),
+                "settings": settings.to_dict(), "initial_states": [list(ic) for ic in args.ics],
+                "sample_dt": args.sample_dt, "sample_from": sample_from}
+        write_attractors(args.out, results, args.scenario, spec, overwrite=True)
+        for ic, r in zip(args.ics, results):
+            print(f"ic {ic}: stick-slip {r.stick_slip}, bit-bounce {r.bit_bounce}, "
+                  f"x_max {1e3 * r.x_max:.4g} mm, phidot_max {r.phidot_max:.4g} rad/s",
+                  file=sys.stderr)
+        print(f"wrote {args.out}", file=sys.stderr)
+        return EXIT_OK if all(r.ok for r in results) else EXIT_FAILED_POINTS
+
+    return Job("attractors", args.out, f"attractors: {len(args.ics)} runs", len(args.ics),
+               settings.t_end, execute)
+
+
+def cmd_attractors(args: argparse.Namespace) -> int:
+    return attractors_job(args).execute(args)
+
+
+# --- TOML specs -----------------------------------------------------------------------------------
+
+#: The commands a spec may name with ``sweep = ...``, and the keys each takes (beyond the common).
+_SPEC_KINDS = ("length", "frequency", "simulate", "attractors")
+_RUN_KEYS = {"jobs", "resume", "overwrite", "quiet"}
+
+
+def _spec_to_argv(spec: dict, source: str) -> list[str]:
+    """TOML keys become the command's flags: ``t_end = 1500`` -> ``--t-end 1500``."""
+    kind = spec.get("sweep")
+    if kind not in _SPEC_KINDS:
+        raise InputError(f"{source}: 'sweep' must be one of {', '.join(_SPEC_KINDS)}, got {kind!r}")
+    argv = [kind]
+    for key, value in spec.items():
+        if key in ("sweep", "name", "description"):
+            continue
+        if key in _RUN_KEYS:
+            raise InputError(f"{source}: {key!r} is a run option; give it to 'run', not the spec")
+        flag = "--" + key.replace("_", "-")
+        if key == "set":
+            if not isinstance(value, dict):
+                raise InputError(f"{source}: 'set' must be a table of FIELD = VALUE")
+            for field_name, v in value.items():
+                argv += ["--set", f"{field_name}={v}"]
+        elif isinstance(value, bool):
+            if value:
+                argv.append(flag)
+        elif isinstance(value, list) and key in ("wob", "ic") and (
+                not value or not isinstance(value[0], (int, float)) or key == "wob"):
+            for v in value:
+                argv += [flag, _state_text(v) if isinstance(v, list) else str(v)]
+        elif isinstance(value, list):
+            argv += [flag, _state_text(value)]
+        else:
+            argv += [flag, str(value)]
+    return argv
+
+
+def _state_text(v: list) -> str:
+    return ",".join(str(x) for x in v)
+
+
+def load_specs(path: str, out_dir: str, seen: tuple[str, ...] = ()) -> list[tuple[str, list[str]]]:
+    """(source, argv) of every sweep a TOML file describes, following ``include`` lists."""
+    import tomllib
+
+    p = Path(path)
+    if str(p.resolve()) in seen:
+        raise InputError(f"{path}: include cycle")
+    try:
+        data = tomllib.loads(p.read_text())
+    except FileNotFoundError:
+        raise InputError(f"spec file {path} not found") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"malformed TOML spec {path}: {exc}") from None
+    out: list[tuple[str, list[str]]] = []
+    includes = data.pop("include", [])
+    if not isinstance(includes, list):
+        raise InputError(f"{path}: 'include' must be a list of spec files")
+    for inc in includes:
+        out += load_specs(str(p.parent / inc), out_dir, seen + (str(p.resolve()),))
+    for key in ("description", "name"):
+        data.pop(key, None)
+    if data:
+        if "out" in data and not Path(str(data["out"])).is_absolute():
+            data["out"] = str(Path(out_dir) / str(data["out"]))
+        if "save" in data and not Path(str(data["save"])).is_absolute():
+            data["save"] = str(Path(out_dir) / str(data["save"]))
+        out.append((str(p), _spec_to_argv(data, str(p))))
+    if not out:
+        raise InputError(f"{path}: the spec describes no sweep")
+    return out
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from .cli import build_parser
+
+    specs = load_specs(args.spec, args.out_dir)
+    parser = build_parser()
+    Path(args.out_dir).mkdir(parents=True, exist_ok=True) if not args.dry_run else None
+    jobs: list[tuple[str, Job, argparse.Namespace]] = []
+    outs: set[str] = set()
+    for source, argv in specs:
+        run_flags = [f for f, on in (("--resume", args.resume), ("--overwrite", args.overwrite))
+                     if on]
+        if argv[0] != "simulate":
+            run_flags += ["--quiet"] if args.quiet else []
+            if args.jobs and argv[0] in ("length", "frequency"):
+                run_flags += ["--jobs", str(args.jobs)]
+        try:
+            sub_args = parser.parse_args(argv + run_flags)
+        except InputError as exc:
+            raise InputError(f"{source}: {exc}") from None
+        if args.dry_run:
+            sub_args.resume = sub_args.overwrite = True   # existence is not an error in a dry run
+        try:
+            job = _job_for(sub_args)
+        except InputError as exc:
+            raise InputError(f"{source}: {exc}") from None
+        if job.out in outs:
+            raise InputError(f"{source}: output {job.out} is written by another spec too")
+        outs.add(job.out)
+        jobs.append((source, job, sub_args))
+    if args.dry_run:
+        return _dry_run(jobs)
+    worst = EXIT_OK
+    for source, job, sub_args in jobs:
+        print(f"run {source}: {job.describe} -> {job.out}", file=sys.stderr)
+        code = job.execute(sub_args)
+        if code == EXIT_INTERRUPTED:
+            return code
+        worst = max(worst, code)
+    return worst
+
+
+def _job_for(args: argparse.Namespace) -> Job:
+    if args.command in ("length", "frequency"):
+        return sweep_job(args, args.command)
+    if args.command == "attractors":
+        return attractors_job(args)
+    if args.command == "simulate":
+        return simulate_job(args)
+    raise InputError(f"unsupported command {args.command!r} in a spec")
+
+
+def simulate_job(args: argparse.Namespace) -> Job:
+    from .cli import cmd_simulate
+    from .simulate import resolve
+
+    if not args.save:
+        raise InputError("a 'simulate' spec needs 'save' (the trajectory file)")
+    _, settings = resolve(args.scenario, **model_changes(args))
+    settings = settings.replace(**integration_changes(args))
+    return Job("simulate", args.save, f"simulate {args.scenario}", 1, settings.t_end, cmd_simulate)
+
+
+def _dry_run(jobs: list[tuple[str, Job, argparse.Namespace]]) -> int:
+    from .sweep import default_jobs, estimate_seconds
+
+    total_points = 0
+    total_seconds = 0.0
+    for source, job, sub_args in jobs:
+        n_jobs = getattr(sub_args, "jobs", None) or default_jobs()
+        est = estimate_seconds(job, n_jobs)
+        total_points += job.n_points
+        total_seconds += est
+        print(f"{source}: {job.describe}")
+        print(f"    -> {job.out}: {job.n_points} points x {job.t_end:g} s simulated, "
+              f"estimated {est:.0f} s wall on {n_jobs} worker(s)")
+    print(f"total: {total_points} points, estimated {total_seconds / 60:.1f} min wall")
+    return EXIT_OK
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    from .store import summarize
+
+    if not Path(args.file).exists():
+        raise InputError(f"{args.file} does not exist")
+    s = summarize(args.file)
+    if args.json:
+        emit_json(s)
+        return EXIT_OK
+    print(f"{s['path']}: drillsweep {s['kind']}"
+          + (f" ({s['sweep']})" if "sweep" in s else "")
+          + (f", scenario {s['scenario']}" if "scenario" in s else ""))
+    for key in ("materials", "t_end", "transient", "rtol", "atol", "created_utc",
+                "drillsweep_version", "git_commit", "command_line"):
+        if key in s:
+            print(f"  {key}: {s[key]}")
+    for g in s.get("groups", []):
+        print(f"  {g['group']}: {g['points']} points of {g['coordinate']} "
+              f"{g['first']:g} .. {g['last']:g}, done {g['done']}, failed {g['failed']}, "
+              f"stick-slip {g['stick_slip']}, bit-bounce {g['bit_bounce']}")
+    if "samples" in s:
+        print(f"  samples: {s['samples']}")
+    return EXIT_OK

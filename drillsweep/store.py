@@ -54,27 +54,82 @@ def attach(ds: h5py.Dataset, *scales: h5py.Dataset) -> None:
         ds.dims[axis].attach_scale(scale)
 
 
-def write_trajectory(path: str | os.PathLike, columns: dict[str, np.ndarray],
-                     units: dict[str, str], long_names: dict[str, str],
-                     attrs: dict[str, object], overwrite: bool = False) -> None:
-    """Write a sampled trajectory (one dataset per column over the ``t`` scale), atomically."""
+def _trajectory_attrs(result, scenario: str) -> dict[str, object]:
+    """What a trajectory (group) records of how it was made."""
+    from .provenance import canonical_json
+
+    s, c = result.settings, result.coefficients
+    return {
+        "kind": "trajectory", "scenario": scenario, "materials": result.params.materials,
+        "t_end": s.t_end, "transient": s.transient, "rtol": s.rtol, "atol": s.atol,
+        "max_step": s.max_step, "stick_threshold": s.stick_threshold, "transition": s.transition,
+        "initial_state": np.asarray(result.initial_state), "phi_mr0": result.phi_mr0,
+        "s_0": c.s_0, "eta": c.eta, "omega_mr": c.omega_mr, "l_dp": result.params.l_dp,
+        "wob_N": c.F_b, "stick_slip": int(result.stick_slip), "bit_bounce": int(result.bit_bounce),
+        "params_json": canonical_json(result.params.to_dict()),
+        "coefficients_json": canonical_json(c.to_dict()),
+        "metrics_json": canonical_json(result.metrics()),
+    }
+
+
+def _write_trajectory_group(g: h5py.Group, traj) -> None:
+    cols = traj.columns()
+    t = make_scale(g, "t", cols["t"], traj.UNITS["t"], traj.LONG_NAMES["t"])
+    for name, values in cols.items():
+        if name == "t":
+            continue
+        ds = g.create_dataset(name, data=values, chunks=True, **COMPRESSION)
+        ds.attrs["units"] = traj.UNITS[name]
+        ds.attrs["long_name"] = traj.LONG_NAMES[name]
+        attach(ds, t)
+
+
+def _atomic_write(path, overwrite: bool, fill) -> None:
+    """Write a new file through ``path.tmp`` and an atomic rename; never clobber silently."""
     refuse_existing(path, overwrite)
     check_writable(path)
     tmp = Path(f"{path}.tmp")
     try:
         with h5py.File(tmp, "w") as f:
-            set_attrs(f, attrs)
-            t = make_scale(f, "t", columns["t"], units["t"], long_names["t"])
-            for name, values in columns.items():
-                if name == "t":
-                    continue
-                ds = f.create_dataset(name, data=values, chunks=True, **COMPRESSION)
-                ds.attrs["units"] = units[name]
-                ds.attrs["long_name"] = long_names[name]
-                attach(ds, t)
+            fill(f)
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def write_trajectory(path: str | os.PathLike, result, scenario: str, spec: dict,
+                     overwrite: bool = False) -> None:
+    """A sampled trajectory (``simulate --save``): one dataset per column over the ``t`` scale."""
+    from .provenance import root_attributes
+
+    def fill(f: h5py.File) -> None:
+        set_attrs(f, root_attributes(spec, f"drillsweep simulate --scenario {scenario}"))
+        set_attrs(f, _trajectory_attrs(result, scenario))
+        _write_trajectory_group(f, result.trajectory)
+
+    _atomic_write(path, overwrite, fill)
+
+
+def write_attractors(path: str | os.PathLike, results: list, scenario: str, spec: dict,
+                     overwrite: bool = False) -> None:
+    """Several trajectories of one parameter set from different initial states (Fig 11):
+    groups ``ic0``, ``ic1``, ... each laid out like a trajectory file."""
+    import json
+
+    from .provenance import root_attributes
+
+    def fill(f: h5py.File) -> None:
+        set_attrs(f, root_attributes(spec, f"drillsweep attractors --scenario {scenario}"))
+        set_attrs(f, _trajectory_attrs(results[0], scenario))
+        f.attrs["kind"] = "attractors"
+        f.attrs["groups_json"] = json.dumps([f"ic{i}" for i in range(len(results))])
+        for i, r in enumerate(results):
+            g = f.create_group(f"ic{i}")
+            set_attrs(g, _trajectory_attrs(r, scenario))
+            g.attrs["label"] = "initial state (" + ", ".join(f"{v:g}" for v in r.initial_state) + ")"
+            _write_trajectory_group(g, r.trajectory)
+
+    _atomic_write(path, overwrite, fill)
 
 
 def read_kind(path: str | os.PathLike) -> str:
@@ -84,3 +139,242 @@ def read_kind(path: str | os.PathLike) -> str:
             return str(f.attrs.get("kind", ""))
     except OSError as exc:
         raise InputError(f"cannot read {path}: {exc}") from None
+
+
+# --- sweep files ----------------------------------------------------------------------------------
+
+STATE_NAMES = ("x", "x_dot", "phi", "phi_dot")
+
+#: (name, dtype, extra dimension or None, fill value, units, long_name) of every per-point variable.
+SWEEP_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
+    ("x_max", "f8", None, np.nan, "m", "highest axial displacement in the analysis window"),
+    ("x_min", "f8", None, np.nan, "m", "lowest axial displacement in the analysis window"),
+    ("x_dot_max", "f8", None, np.nan, "m/s", "highest axial velocity in the window"),
+    ("x_dot_min", "f8", None, np.nan, "m/s", "lowest axial velocity in the window"),
+    ("phidot_max", "f8", None, np.nan, "rad/s", "highest bit angular velocity in the window"),
+    ("phidot_min", "f8", None, np.nan, "rad/s", "lowest bit angular velocity in the window"),
+    ("twist_mean", "f8", None, np.nan, "rad", "time-mean twist phi_mr - phi in the window"),
+    ("twist_amplitude", "f8", None, np.nan, "rad", "half the range of phi_mr - phi in the window"),
+    ("stick_fraction", "f8", None, np.nan, "1", "fraction of the window with |phi_dot| below the stick threshold"),
+    ("contact_loss_fraction", "f8", None, np.nan, "1", "fraction of the window without contact (g < -eta)"),
+    ("stick_slip", "i1", None, -1, "1", "stick-slip flag (1 yes, 0 no, -1 not computed)"),
+    ("bit_bounce", "i1", None, -1, "1", "bit-bounce flag (1 yes, 0 no, -1 not computed)"),
+    ("x_peak_max", "f8", None, np.nan, "m", "highest local maximum of x in the window"),
+    ("phidot_peak_max", "f8", None, np.nan, "rad/s", "highest local maximum of phi_dot in the window"),
+    ("n_peaks_x", "i8", None, -1, "1", "number of local maxima of x in the window"),
+    ("n_peaks_phidot", "i8", None, -1, "1", "number of local maxima of phi_dot in the window"),
+    ("x_peaks", "f8", "peak", np.nan, "m", "last local maxima of x in the window (NaN-padded)"),
+    ("phidot_peaks", "f8", "peak", np.nan, "rad/s", "last local maxima of phi_dot in the window (NaN-padded)"),
+    ("status", "i1", None, -1, "1", "integration status (0 ok, >0 failed, -1 not computed)"),
+    ("steps", "i8", None, -1, "1", "accepted steps"),
+    ("rejected_steps", "i8", None, -1, "1", "rejected step attempts"),
+    ("wall_time", "f8", None, np.nan, "s", "wall-clock time of the point"),
+    ("initial_state", "f8", "state", np.nan, "m, m/s, rad, rad/s", "initial state (x, x_dot, phi, phi_dot)"),
+    ("phi_mr0", "f8", None, np.nan, "rad", "rotary-table angle at the start of the point"),
+    ("final_state", "f8", "state", np.nan, "m, m/s, rad, rad/s", "final state (x, x_dot, phi, phi_dot), handed to a followed next point"),
+    ("phi_mr_end", "f8", None, np.nan, "rad", "rotary-table angle at the end of the point"),
+)
+#: Variables that differ between identical runs (timings): excluded from bitwise comparisons.
+NONDETERMINISTIC = ("wall_time",)
+STATUS_MEANINGS = "not_computed ok max_steps step_too_small nonfinite"
+
+
+class SweepFile:
+    """A preallocated sweep results file written point by point by a single process.
+
+    Layout: one group per line with a coordinate dimension scale (``l_dp`` [m] or ``omega_mr``
+    [rad/s]), ``peak`` and ``state`` scales, the :data:`SWEEP_VARIABLES` NaN-filled, and a
+    ``done`` mask. A point is written data first, then its done mark, then the file is flushed,
+    so a killed process leaves a readable file in which ``done`` is the truth.
+    """
+
+    def __init__(self, path: str | os.PathLike, f: h5py.File):
+        self.path = str(path)
+        self.f = f
+        self._done = {name: np.asarray(f[name]["done"][()], dtype=bool)
+                      for name in f.keys() if isinstance(f[name], h5py.Group)}
+
+    # creation / opening
+    @classmethod
+    def create(cls, path, spec, root_attrs: dict[str, object], group_attrs: dict[str, dict],
+               max_peaks: int) -> SweepFile:
+        """Write the empty skeleton to ``path.part``, then rename it to ``path`` (atomic)."""
+        check_writable(path)
+        part = Path(f"{path}.part")
+        try:
+            with h5py.File(part, "w") as f:
+                set_attrs(f, root_attrs)
+                for line in spec.lines:
+                    _create_group(f, spec, line, group_attrs.get(line.name, {}), max_peaks)
+            os.replace(part, path)
+        finally:
+            part.unlink(missing_ok=True)
+        return cls(path, h5py.File(path, "r+"))
+
+    @classmethod
+    def open_resume(cls, path, spec_sha256: str, spec_json: str) -> SweepFile:
+        try:
+            f = h5py.File(path, "r+")
+        except OSError as exc:
+            raise InputError(f"cannot resume {path}: {exc}") from None
+        if f.attrs.get("kind") != "sweep" or "spec_sha256" not in f.attrs:
+            f.close()
+            raise InputError(f"cannot resume {path}: it is not a drillsweep sweep file")
+        if f.attrs["spec_sha256"] != spec_sha256:
+            differ = _spec_difference(str(f.attrs.get("spec_json", "{}")), spec_json)
+            f.close()
+            raise InputError(f"cannot resume {path}: it was made from a different spec "
+                             f"(differs in {differ}); use --overwrite or another --out")
+        return cls(path, f)
+
+    # per point
+    def done(self, line: str) -> np.ndarray:
+        return self._done[line].copy()
+
+    def write_point(self, line: str, k: int, rec: dict[str, object]) -> None:
+        g = self.f[line]
+        for name, _dtype, extra, _fill, _u, _ln in SWEEP_VARIABLES:
+            if extra is None:
+                g[name][k] = rec[name]
+            else:
+                g[name][k, :] = rec[name]
+        g["done"][k] = 1
+        self._done[line][k] = True
+        self.f.flush()
+
+    def read_point(self, line: str, k: int) -> dict[str, object]:
+        g = self.f[line]
+        return {name: g[name][k] for name, *_ in SWEEP_VARIABLES}
+
+    def failed(self, lines: list[str]) -> list[tuple[str, float, str]]:
+        from .simulate import Status
+
+        out = []
+        for line in lines:
+            g = self.f[line]
+            status = g["status"][()]
+            coord = g[g.attrs["coordinate"]][()]
+            for k in np.flatnonzero((status > 0) & self._done[line]):
+                out.append((line, float(coord[k]), Status(int(status[k])).message))
+        return out
+
+    def append_history(self, text: str) -> None:
+        old = str(self.f.attrs.get("history", ""))
+        self.f.attrs["history"] = (old + "\n" if old else "") + text
+        self.f.flush()
+
+    def close(self) -> None:
+        self.f.close()
+
+    def __enter__(self) -> SweepFile:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks: int) -> None:
+    from .units import RAD_S_PER_RPM
+
+    g = f.create_group(line.name)
+    set_attrs(g, attrs)
+    n = len(line.values)
+    coord_name = spec.coordinate
+    if coord_name == "l_dp":
+        coord = make_scale(g, "l_dp", np.asarray(line.values), "m", "drill-pipe length")
+        extra_coords = ""
+    else:
+        coord = make_scale(g, "omega_mr", np.asarray(line.values), "rad/s", "rotary-table speed")
+        rpm = g.create_dataset("rpm", data=np.asarray(line.values) / RAD_S_PER_RPM)
+        rpm.attrs["units"] = "rpm"
+        rpm.attrs["long_name"] = "rotary-table speed in revolutions per minute"
+        attach(rpm, coord)
+        extra_coords = "rpm"
+    peak = make_scale(g, "peak", np.arange(max_peaks, dtype=np.int64), "1",
+                      "index of a stored peak (oldest first)")
+    state = g.create_dataset("state", data=np.array(STATE_NAMES, dtype=h5py.string_dtype()))
+    state.attrs["long_name"] = "state variable"
+    state.make_scale("state")
+    chunk = min(n, 256)
+    for name, dtype, extra, fill, units, long_name in SWEEP_VARIABLES:
+        if extra is None:
+            ds = g.create_dataset(name, shape=(n,), dtype=dtype, fillvalue=fill, chunks=(chunk,),
+                                  **COMPRESSION)
+            attach(ds, coord)
+        else:
+            width = max_peaks if extra == "peak" else 4
+            ds = g.create_dataset(name, shape=(n, width), dtype=dtype, fillvalue=fill,
+                                  chunks=(min(n, 64), width), **COMPRESSION)
+            attach(ds, coord, peak if extra == "peak" else state)
+        ds.attrs["units"] = units
+        ds.attrs["long_name"] = long_name
+        ds.attrs["_FillValue"] = np.array(fill, dtype=dtype)
+        if extra_coords:
+            ds.attrs["coordinates"] = extra_coords
+        if name == "status":
+            ds.attrs["flag_values"] = np.array([-1, 0, 1, 2, 3], dtype="i1")
+            ds.attrs["flag_meanings"] = STATUS_MEANINGS
+    done = g.create_dataset("done", shape=(n,), dtype="u1", fillvalue=0, chunks=(chunk,),
+                            **COMPRESSION)
+    done.attrs["units"] = "1"
+    done.attrs["long_name"] = "point finished and written (1) or not (0)"
+    attach(done, coord)
+
+
+def _spec_difference(old_json: str, new_json: str) -> str:
+    import json
+
+    old, new = json.loads(old_json), json.loads(new_json)
+    keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+    if "settings" in keys:
+        sub = sorted(k for k in set(old.get("settings", {})) | set(new.get("settings", {}))
+                     if old.get("settings", {}).get(k) != new.get("settings", {}).get(k))
+        keys[keys.index("settings")] = "settings (" + ", ".join(sub) + ")"
+    if "params" in keys:
+        sub = sorted(k for k in set(old.get("params", {})) | set(new.get("params", {}))
+                     if old.get("params", {}).get(k) != new.get("params", {}).get(k))
+        keys[keys.index("params")] = "params (" + ", ".join(sub) + ")"
+    return ", ".join(keys) or "its encoding"
+
+
+def summarize(path: str | os.PathLike) -> dict[str, object]:
+    """What a results file holds: kind, groups with sizes, done/failed counts and flag counts."""
+    import json
+
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc}") from None
+    with f:
+        out: dict[str, object] = {"path": str(path), "kind": str(f.attrs.get("kind", "unknown"))}
+        for key in ("sweep", "scenario", "materials", "t_end", "transient", "rtol", "atol",
+                    "created_utc", "command_line", "drillsweep_version", "git_commit",
+                    "spec_sha256"):
+            if key in f.attrs:
+                v = f.attrs[key]
+                out[key] = v.item() if hasattr(v, "item") else str(v)
+        groups = []
+        for name in json.loads(f.attrs.get("groups_json", "[]")) or list(f.keys()):
+            g = f[name]
+            if not isinstance(g, h5py.Group) or "done" not in g:
+                continue
+            done = g["done"][()].astype(bool)
+            status = g["status"][()]
+            coord = g.attrs.get("coordinate", "")
+            values = g[coord][()] if coord in g else np.array([])
+            groups.append({
+                "group": name, "ic": str(g.attrs.get("ic", "")),
+                "direction": str(g.attrs.get("direction", "")),
+                "wob_N": float(g.attrs.get("wob_N", np.nan)),
+                "wob_lbf": float(g.attrs.get("wob_lbf", np.nan)),
+                "coordinate": str(coord), "points": int(done.size),
+                "first": float(values[0]) if values.size else None,
+                "last": float(values[-1]) if values.size else None,
+                "done": int(done.sum()), "failed": int(np.count_nonzero(done & (status > 0))),
+                "stick_slip": int(np.count_nonzero(done & (g["stick_slip"][()] == 1))),
+                "bit_bounce": int(np.count_nonzero(done & (g["bit_bounce"][()] == 1))),
+            })
+        out["groups"] = groups
+        if out["kind"] == "trajectory" and "t" in f:
+            out["samples"] = int(f["t"].shape[0])
+        return out

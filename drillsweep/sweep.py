@@ -1,0 +1,446 @@
+"""Continuation sweeps over drill-pipe length l_dp or rotary speed omega_mr (the paper's Section 4).
+
+Vocabulary (after ChaosTools' orbit diagrams):
+
+* a **line** is one curve of a diagram: one WOB, one way of choosing initial states, one direction;
+* **restarted**: every point of a line starts from the same initial state (zeros by default);
+* **followed**: point k starts from the final state of point k-1 (:meth:`Result.handover`), the
+  rotary table continuing from the angle where the previous point left it;
+* a **down** frequency line starts from the final state of the up line's last point (same WOB).
+
+A :class:`SweepSpec` is fully resolved and validated before anything runs: every point's
+parameters are built (so a negative rate of penetration anywhere is refused up front). Its
+:meth:`SweepSpec.to_dict` is what is hashed and stored, so ``--resume`` can refuse a different spec.
+
+Execution (:func:`run_sweep`): restarted points are independent tasks; a followed line is a chain
+whose next point becomes ready when its predecessor is written. Tasks go to workers through joblib
+(loky processes locally, or any joblib backend, e.g. dask, via ``parallel_config``) in waves of
+ready tasks; only this process writes the file, point by point (data, then done mark, then flush).
+Each point is a pure function of its inputs, so the results do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .params import Params
+from .simulate import Result, Settings, check_state, simulate
+from .units import N_PER_LBF, RAD_S_PER_RPM
+
+LENGTH = "length"
+FREQUENCY = "frequency"
+RESTARTED = "restarted"
+FOLLOWED = "followed"
+UP = "up"
+DOWN = "down"
+COORDINATE = {LENGTH: "l_dp", FREQUENCY: "omega_mr"}
+
+
+def parse_range(text: str, what: str) -> np.ndarray:
+    """``START:STOP:STEP`` (STOP included when on the grid) or a single value, as floats."""
+    parts = str(text).split(":")
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"malformed {what} range {text!r}: expected START:STOP:STEP") from None
+    if len(nums) == 1:
+        nums = [nums[0], nums[0], 1.0]
+    if len(nums) != 3 or not all(math.isfinite(v) for v in nums):
+        raise InputError(f"malformed {what} range {text!r}: expected START:STOP:STEP")
+    start, stop, step = nums
+    if step <= 0:
+        raise InputError(f"{what} range {text!r} needs a positive STEP, got {step:g}")
+    if stop < start:
+        raise InputError(f"{what} range {text!r} is reversed (STOP < START); "
+                         "give it ascending, the direction is a separate option")
+    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+    values = start + step * np.arange(n)
+    if values.size == 0:
+        raise InputError(f"{what} range {text!r} is empty")
+    return values
+
+
+@dataclass(frozen=True)
+class Line:
+    """One curve of a diagram, its points in computation order."""
+
+    name: str
+    wob_N: float
+    ic: str                  # RESTARTED | FOLLOWED
+    direction: str           # UP | DOWN (order of the coordinate values)
+    values: tuple[float, ...]
+    start_after: str | None = None   # name of the line whose last point seeds this one
+
+    def to_dict(self) -> dict[str, object]:
+        return {"name": self.name, "wob_N": self.wob_N, "wob_lbf": self.wob_N / N_PER_LBF,
+                "ic": self.ic, "direction": self.direction, "values": list(self.values),
+                "start_after": self.start_after}
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """Everything that determines a sweep's numbers (and nothing that does not, like --jobs)."""
+
+    sweep: str                     # LENGTH | FREQUENCY
+    scenario: str
+    base: Params                   # resolved parameters; F_b and the coordinate vary per point
+    settings: Settings
+    initial_state: tuple[float, float, float, float]
+    lines: tuple[Line, ...]
+    version: str = field(default="")
+
+    @property
+    def coordinate(self) -> str:
+        return COORDINATE[self.sweep]
+
+    def point_params(self, line: Line, k: int) -> Params:
+        """A new Params for point k of a line (never a mutated shared object)."""
+        return self.base.replace(F_b=line.wob_N, **{self.coordinate: line.values[k]})
+
+    def line(self, name: str) -> Line:
+        return next(ln for ln in self.lines if ln.name == name)
+
+    @property
+    def n_points(self) -> int:
+        return sum(len(ln.values) for ln in self.lines)
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "kind": "sweep", "sweep": self.sweep, "scenario": self.scenario,
+            "coordinate": self.coordinate, "params": self.base.to_dict(),
+            "settings": self.settings.to_dict(), "initial_state": list(self.initial_state),
+            "lines": [ln.to_dict() for ln in self.lines], "drillsweep_version": self.version,
+        }
+
+
+def _wob_label(wob_N: float) -> str:
+    lbf = wob_N / N_PER_LBF
+    return f"wob{lbf:.0f}lbf" if abs(lbf - round(lbf)) < 1e-6 * max(1.0, lbf) else f"wob{lbf:.6g}lbf"
+
+
+def build_spec(sweep: str, base: Params, settings: Settings, wobs_N: list[float],
+               values: np.ndarray, ic: str = "both", direction: str = "both",
+               initial_state=(0.0, 0.0, 0.0, 0.0), scenario: str = "") -> SweepSpec:
+    """Resolve a sweep into lines and validate every point's parameters.
+
+    Length sweeps: one line per WOB and IC mode (``ic`` restarted, followed or both), l_dp
+    ascending. Frequency sweeps: followed lines per WOB, up (ascending omega_mr) and/or down
+    (descending); with both, the down line starts from the up line's last point.
+    """
+    from . import __version__
+
+    if sweep not in COORDINATE:
+        raise InputError(f"unknown sweep {sweep!r} (known: length, frequency)")
+    if not wobs_N:
+        raise InputError("no WOB given")
+    for w in wobs_N:
+        if not (math.isfinite(w) and w > 0):
+            raise InputError(f"WOB must be positive, got {w:g} N")
+    if len(set(wobs_N)) != len(wobs_N):
+        raise InputError("the same WOB is given twice")
+    state = check_state(initial_state)
+    vals = tuple(float(v) for v in values)
+    if len(vals) == 0:
+        raise InputError("the sweep has no points")
+    lines: list[Line] = []
+    labels = [_wob_label(w) for w in wobs_N]
+    if len(set(labels)) != len(labels):
+        labels = [f"wob{w:.6g}N" for w in wobs_N]
+    for w, label in zip(wobs_N, labels):
+        if sweep == LENGTH:
+            modes = {"both": (RESTARTED, FOLLOWED), RESTARTED: (RESTARTED,), FOLLOWED: (FOLLOWED,)}
+            if ic not in modes:
+                raise InputError(f"unknown --ic {ic!r} (known: restarted, followed, both)")
+            for mode in modes[ic]:
+                lines.append(Line(f"{label}_{mode}", w, mode, UP, vals))
+        else:
+            dirs = {"both": (UP, DOWN), UP: (UP,), DOWN: (DOWN,)}
+            if direction not in dirs:
+                raise InputError(f"unknown --direction {direction!r} (known: up, down, both)")
+            if ic not in (FOLLOWED, "both"):
+                raise InputError("frequency sweeps are quasi-static continuations: --ic followed")
+            for d in dirs[direction]:
+                ordered = vals if d == UP else vals[::-1]
+                after = f"{label}_up" if (d == DOWN and direction == "both") else None
+                lines.append(Line(f"{label}_{d}", w, FOLLOWED, d, ordered, after))
+    spec = SweepSpec(sweep, scenario, base, settings, state, tuple(lines), __version__)
+    for ln in spec.lines:            # every point must be a valid model (e.g. ROP > 0, Eq 11)
+        for k in range(len(ln.values)):
+            spec.point_params(ln, k)
+    return spec
+
+
+# --- one point (runs in a worker) -----------------------------------------------------------------
+
+#: Scalar per-point results stored in the file, in this order.
+POINT_SCALARS = (
+    "x_max", "x_min", "x_dot_max", "x_dot_min", "phidot_max", "phidot_min", "twist_mean",
+    "twist_amplitude", "stick_fraction", "contact_loss_fraction", "x_peak_max", "phidot_peak_max",
+    "phi_mr0", "phi_mr_end", "wall_time",
+)
+POINT_FLAGS = ("stick_slip", "bit_bounce")
+POINT_COUNTS = ("n_peaks_x", "n_peaks_phidot", "steps", "rejected_steps")
+
+
+def point_record(result: Result) -> dict[str, object]:
+    """What is stored of one point (plain numbers and small arrays)."""
+    rec: dict[str, object] = {name: float(getattr(result, name)) for name in POINT_SCALARS}
+    rec["twist_amplitude"] = float(result.twist_amplitude)
+    for name in POINT_FLAGS:
+        rec[name] = int(getattr(result, name))
+    for name in POINT_COUNTS:
+        rec[name] = int(getattr(result, name))
+    rec["status"] = int(result.status)
+    rec["x_peaks"] = np.asarray(result.peaks_x, dtype=np.float64)
+    rec["phidot_peaks"] = np.asarray(result.peaks_phidot, dtype=np.float64)
+    rec["initial_state"] = np.asarray(result.initial_state, dtype=np.float64)
+    rec["final_state"] = np.asarray(result.final_state, dtype=np.float64)
+    return rec
+
+
+def run_point(params: Params, settings: Settings, state: np.ndarray, phi_mr0: float
+              ) -> dict[str, object]:
+    """Simulate one point; returns its record (a failed integration is a record, not an error)."""
+    return point_record(simulate(params, settings=settings, initial_state=state, phi_mr0=phi_mr0))
+
+
+def handover(final_state: np.ndarray, phi_mr_end: float) -> tuple[np.ndarray, float]:
+    """Initial state and table angle for the next followed point (see Result.handover)."""
+    turns = math.floor(final_state[2] / (2.0 * math.pi))
+    state = np.array(final_state, dtype=np.float64)
+    state[2] -= turns * 2.0 * math.pi
+    return state, phi_mr_end - turns * 2.0 * math.pi
+
+
+# --- scheduling -----------------------------------------------------------------------------------
+
+@dataclass
+class _Chain:
+    """The followed lines that feed each other (a frequency up line and its down line)."""
+
+    lines: list[Line]
+    pos: int = 0                     # index into the flattened points of the chain
+    state: np.ndarray | None = None  # handover for the next point
+    phi_mr0: float = 0.0
+    busy: bool = False
+
+    def points(self) -> list[tuple[str, int]]:
+        return [(ln.name, k) for ln in self.lines for k in range(len(ln.values))]
+
+
+def _chains(spec: SweepSpec, names: set[str]) -> list[_Chain]:
+    followed = [ln for ln in spec.lines if ln.ic == FOLLOWED and ln.name in names]
+    chains: list[_Chain] = []
+    for ln in followed:
+        if ln.start_after is not None and ln.start_after in names:
+            chain = next(c for c in chains if c.lines[-1].name == ln.start_after)
+            chain.lines.append(ln)
+        else:
+            chains.append(_Chain([ln]))
+    return chains
+
+
+class Progress:
+    """A tqdm bar on a terminal; periodic plain lines in batch logs; a summary line at the end."""
+
+    def __init__(self, total: int, done: int, quiet: bool, label: str, interval: float = 30.0):
+        self.total, self.done, self.quiet, self.label = total, done, quiet, label
+        self.start = time.monotonic()
+        self.last = self.start
+        self.interval = interval
+        self.start_done = done
+        self.bar = None
+        if not quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=done, desc=label, unit="pt", file=sys.stderr,
+                            dynamic_ncols=True)
+
+    def update(self, n: int = 1) -> None:
+        self.done += n
+        if self.bar is not None:
+            self.bar.update(n)
+            return
+        now = time.monotonic()
+        if not self.quiet and now - self.last >= self.interval:
+            self.last = now
+            print(self.line(now), file=sys.stderr, flush=True)
+
+    def line(self, now: float | None = None) -> str:
+        elapsed = (now or time.monotonic()) - self.start
+        new = self.done - self.start_done
+        rate = new / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        eta_text = f"{eta:.0f} s" if math.isfinite(eta) else "?"
+        return (f"{self.label}: {self.done}/{self.total} points, {rate:.3g} points/s, "
+                f"elapsed {elapsed:.0f} s, ETA {eta_text}")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+@dataclass
+class SweepOutcome:
+    path: str
+    n_points: int
+    n_computed: int
+    failed: list[tuple[str, float, str]]   # (line, coordinate value, reason)
+    wall_time: float
+
+
+def _term_handler(signum, frame):  # noqa: ARG001
+    raise KeyboardInterrupt
+
+
+def _parallel_map(n_jobs: int) -> Callable[[list[tuple]], Iterator[tuple]]:
+    """A function running a wave of (key, args) tasks in parallel, yielding (key, record)."""
+    from joblib import Parallel, delayed
+
+    parallel = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+
+    def run(wave: list[tuple]) -> Iterator[tuple]:
+        if n_jobs == 1 or len(wave) == 1:
+            for key, args in wave:
+                yield key, run_point(*args)
+            return
+        yield from parallel(delayed(_keyed)(key, args) for key, args in wave)
+
+    return run
+
+
+def _keyed(key, args):
+    return key, run_point(*args)
+
+
+def run_sweep(spec: SweepSpec, writer, n_jobs: int = 1, quiet: bool = False,
+              lines: set[str] | None = None, label: str = "sweep") -> SweepOutcome:
+    """Compute every point of ``spec`` not yet done in ``writer`` (a :class:`store.SweepFile`).
+
+    ``lines`` restricts the work to some lines (shards). The writer is told about each finished
+    point at once; on SIGTERM/SIGINT the loop stops and what was written stays (resume later).
+    """
+    from .simulate import warm_up
+
+    names = {ln.name for ln in spec.lines} if lines is None else set(lines)
+    done = {ln.name: writer.done(ln.name) for ln in spec.lines if ln.name in names}
+    restarted = [(ln, k) for ln in spec.lines if ln.name in names and ln.ic == RESTARTED
+                 for k in range(len(ln.values)) if not done[ln.name][k]]
+    chains = _chains(spec, names)
+    for ch in chains:
+        pts = ch.points()
+        ch.pos = 0
+        while ch.pos < len(pts) and done[pts[ch.pos][0]][pts[ch.pos][1]]:
+            ch.pos += 1
+        ch.state, ch.phi_mr0 = _chain_seed(spec, writer, ch, pts)
+    total = sum(len(spec.line(n).values) for n in names)
+    already = sum(int(np.count_nonzero(d)) for d in done.values())
+    progress = Progress(total, already, quiet, label)
+    warm_up()                     # compile or load the numba cache here, before workers start
+    run_wave = _parallel_map(n_jobs)
+    old_term = signal.signal(signal.SIGTERM, _term_handler) if _main_thread() else None
+    start = time.monotonic()
+    computed = 0
+    try:
+        while True:
+            wave: list[tuple] = []
+            for ci, ch in enumerate(chains):
+                pts = ch.points()
+                if ch.pos < len(pts):
+                    name, k = pts[ch.pos]
+                    ln = spec.line(name)
+                    wave.append((("chain", ci, name, k),
+                                 (spec.point_params(ln, k), spec.settings, ch.state, ch.phi_mr0)))
+            slots = max(n_jobs, len(wave))
+            slots = -(-slots // n_jobs) * n_jobs
+            while restarted and len(wave) < slots:
+                ln, k = restarted.pop(0)
+                wave.append((("restarted", -1, ln.name, k),
+                             (spec.point_params(ln, k), spec.settings,
+                              np.array(spec.initial_state), 0.0)))
+            if not wave:
+                break
+            for key, rec in run_wave(wave):
+                kind, ci, name, k = key
+                writer.write_point(name, k, rec)
+                computed += 1
+                progress.update()
+                if kind == "chain":
+                    ch = chains[ci]
+                    ch.pos += 1
+                    if rec["status"] == 0:
+                        ch.state, ch.phi_mr0 = handover(rec["final_state"], rec["phi_mr_end"])
+                    # a failed point hands on the last good state (its own may be NaN)
+    finally:
+        progress.close()
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
+    failed = writer.failed([ln.name for ln in spec.lines if ln.name in names])
+    print(progress.line(), file=sys.stderr, flush=True)     # the summary, also with --quiet
+    return SweepOutcome(writer.path, total, computed, failed, time.monotonic() - start)
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _chain_seed(spec: SweepSpec, writer, ch: _Chain, pts: list[tuple[str, int]]
+                ) -> tuple[np.ndarray, float]:
+    """The state the chain's next point starts from: the handover of the last good done point,
+    or the spec's initial state when nothing of the chain is done yet."""
+    for j in range(ch.pos - 1, -1, -1):
+        name, k = pts[j]
+        rec = writer.read_point(name, k)
+        if rec["status"] == 0:
+            return handover(rec["final_state"], rec["phi_mr_end"])
+    return np.array(spec.initial_state, dtype=np.float64), 0.0
+
+
+def default_jobs() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def omega_values(rpm_range: str | None, omega_range: str | None) -> np.ndarray:
+    """omega_mr [rad/s] for a frequency sweep from an RPM or rad/s range (RPM 10:200:1 default)."""
+    if omega_range is not None:
+        return parse_range(omega_range, "--omega")
+    return parse_range(rpm_range or "10:200:1", "--rpm") * RAD_S_PER_RPM
+
+
+def estimate_seconds(job, n_jobs: int, calibration_span: float = 20.0) -> float:
+    """Rough wall time of a job: a short calibration run of up to three of its points gives the
+    cost per simulated second; followed chains cannot be split, so the longest one bounds it."""
+    from .simulate import simulate
+
+    spec = job.spec
+    if spec is None:            # simulate / attractors: one parameter set, n runs in sequence
+        return job.n_points * job.t_end * 2e-4
+    span = min(calibration_span, spec.settings.t_end)
+    settings = spec.settings.replace(t_end=span, transient=0.0)
+    first = spec.lines[0]
+    picks = sorted({0, len(first.values) // 2, len(first.values) - 1})
+    costs = []
+    for k in picks:
+        r = simulate(spec.point_params(first, k), settings=settings,
+                     initial_state=spec.initial_state)
+        costs.append(r.wall_time / span)
+    per_point = float(np.mean(costs)) * spec.settings.t_end
+    chain_points = [sum(len(ln.values) for ln in ch.lines)
+                    for ch in _chains(spec, {ln.name for ln in spec.lines})]
+    total = spec.n_points * per_point
+    longest = max(chain_points, default=0) * per_point
+    return max(total / n_jobs, longest)
