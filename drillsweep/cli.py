@@ -86,8 +86,8 @@ def assignment(text: str) -> tuple[str, float]:
 # --- shared options ------------------------------------------------------------------------------
 
 def add_model_options(p: argparse.ArgumentParser, default_scenario: str | None,
-                      operating: bool = True) -> None:
-    """--scenario, --materials, --set and (if ``operating``) --wob, --rpm / --omega."""
+                      wob: bool = True, speed: bool = True) -> None:
+    """--scenario, --materials, --set, and a single --wob and --rpm / --omega if asked for."""
     from .presets import SCENARIOS
 
     if default_scenario is None:
@@ -100,12 +100,13 @@ def add_model_options(p: argparse.ArgumentParser, default_scenario: str | None,
                    help="material set for rho, E, G (default: the preset's, 'paper'; MODEL-NOTES §1)")
     p.add_argument("--set", dest="sets", action="append", default=[], type=assignment,
                    metavar="FIELD=VALUE", help="override a parameter field in SI, e.g. --set l_dp=780")
-    if operating:
+    if wob:
         p.add_argument("--wob", default=None, metavar="FORCE",
                        help="weight on bit: bare number in lbf, or with suffix lbf, kN, N")
-        speed = p.add_mutually_exclusive_group()
-        speed.add_argument("--rpm", type=positive_float, default=None, help="rotary speed [RPM]")
-        speed.add_argument("--omega", type=positive_float, default=None,
+    if speed:
+        group = p.add_mutually_exclusive_group()
+        group.add_argument("--rpm", type=positive_float, default=None, help="rotary speed [RPM]")
+        group.add_argument("--omega", type=positive_float, default=None,
                            help="rotary speed omega_mr [rad/s]")
 
 

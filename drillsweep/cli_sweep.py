@@ -43,9 +43,9 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar; one summary line")
 
 
-def _add_sweep_common(p: argparse.ArgumentParser, scenario: str) -> None:
-    add_model_options(p, scenario, operating=False)
-    p.add_argument("--wob", action="append", default=None, metavar="FORCE",
+def _add_sweep_common(p: argparse.ArgumentParser, scenario: str, speed: bool) -> None:
+    add_model_options(p, scenario, wob=False, speed=speed)
+    p.add_argument("--wob", dest="wobs", action="append", default=None, metavar="FORCE",
                    help="weight on bit, repeatable: bare number in lbf, or suffix lbf, kN, N "
                         "(default: the preset's)")
     p.add_argument("--ic-state", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
@@ -64,15 +64,12 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         "length", help="drill-pipe length sweep (Section 4.1, Figs 9-14)",
         description="Sweep the drill-pipe length l_dp at fixed WOB and rotary speed, from the "
                     "length-sweep preset (Tables 3 and 7, n_b = 3), restarted and/or followed.")
-    _add_sweep_common(p, "length-sweep")
+    _add_sweep_common(p, "length-sweep", speed=True)
     p.add_argument("--ldp", default="100:10000:20", metavar="START:STOP:STEP",
                    help="l_dp range [m], STOP included when on the grid (100:10000:20)")
     p.add_argument("--ic", choices=("restarted", "followed", "both"), default="both",
                    help="initial conditions: restarted (same start at every point), followed "
                         "(previous point's final state) or both (default)")
-    speed = p.add_mutually_exclusive_group()
-    speed.add_argument("--rpm", type=float, default=None, help="rotary speed [RPM] (preset: 30)")
-    speed.add_argument("--omega", type=float, default=None, help="rotary speed [rad/s]")
     p.set_defaults(func=cmd_length, t_end_default=1500.0, transient_default=1400.0)
 
     p = sub.add_parser(
@@ -80,11 +77,11 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
         description="Sweep the rotary speed quasi-statically up and/or down at fixed WOB and l_dp, "
                     "from the frequency-sweep preset (Tables 3 and 8, n_b = 3, l_dp = 4000 m). "
                     "With --direction both, the down sweep starts from the up sweep's last point.")
-    _add_sweep_common(p, "frequency-sweep")
+    _add_sweep_common(p, "frequency-sweep", speed=False)
     speed = p.add_mutually_exclusive_group()
-    speed.add_argument("--rpm", default=None, metavar="START:STOP:STEP",
+    speed.add_argument("--rpm", dest="rpm_range", default=None, metavar="START:STOP:STEP",
                        help="speed range [RPM] (10:200:1)")
-    speed.add_argument("--omega", default=None, metavar="START:STOP:STEP",
+    speed.add_argument("--omega", dest="omega_range", default=None, metavar="START:STOP:STEP",
                        help="speed range [rad/s]")
     p.add_argument("--direction", choices=("up", "down", "both"), default="both",
                    help="increasing, decreasing or both (default)")
@@ -159,10 +156,10 @@ def _settings_for(args: argparse.Namespace, base_settings):
 def _wobs(args: argparse.Namespace, default_N: float) -> list[float]:
     from .units import parse_force
 
-    if not args.wob:
+    if not args.wobs:
         return [default_N]
-    wobs = [parse_force(w) for w in args.wob]
-    for text, w in zip(args.wob, wobs):
+    wobs = [parse_force(w) for w in args.wobs]
+    for text, w in zip(args.wobs, wobs):
         if w <= 0:
             raise InputError(f"--wob must be positive, got {text!r}")
     return wobs
@@ -174,17 +171,11 @@ def resolve_sweep(args: argparse.Namespace, sweep: str):
 
     from .simulate import resolve
     from .sweep import build_spec, omega_values, parse_range
-    from .units import rpm_to_rad_s
-
     changes = model_changes(args)
     if sweep == "length":
         values = parse_range(args.ldp, "--ldp")
-        if args.rpm is not None:
-            changes["omega_mr"] = rpm_to_rad_s(args.rpm)
-        if args.omega is not None:
-            changes["omega_mr"] = args.omega
     else:
-        values = omega_values(args.rpm, args.omega)
+        values = omega_values(args.rpm_range, args.omega_range)
         if args.ldp is not None:
             changes["l_dp"] = args.ldp
     if np.any(values <= 0):
@@ -204,7 +195,8 @@ def default_out(args: argparse.Namespace, spec) -> str:
     if spec.sweep == "length":
         rng = args.ldp.replace(":", "-")
         return f"length_wob{wobs}_ldp{rng}_{args.ic}.h5"
-    rng = (args.rpm or (f"omega{args.omega}" if args.omega else "10:200:1")).replace(":", "-")
+    rng = (args.rpm_range or (f"omega{args.omega_range}" if args.omega_range else "10:200:1"))
+    rng = rng.replace(":", "-")
     return f"frequency_wob{wobs}_rpm{rng}_{args.direction}.h5"
 
 
@@ -217,14 +209,21 @@ def sweep_job(args: argparse.Namespace, sweep: str) -> Job:
                lambda a: execute_sweep(spec, out, a), spec)
 
 
-def _check_out(out: str, args: argparse.Namespace) -> None:
+def _check_out(out: str, args: argparse.Namespace, resumable: bool = True) -> None:
+    """Refuse an output that exists (unless resuming or overwriting) or cannot be written."""
     from .store import check_writable
 
+    if getattr(args, "dry_run", False):
+        return                      # run --dry-run writes nothing; --out-dir may not exist yet
     check_writable(out)
     exists = Path(out).exists()
+    if getattr(args, "run_resume", False):    # run --resume: continue what exists, start the rest
+        args.resume = exists and resumable
+        args.skip = exists and not resumable  # a trajectory file is complete once it exists
+        return
     if exists and not (getattr(args, "resume", False) or getattr(args, "overwrite", False)):
-        raise InputError(f"{out} already exists; pass --resume to continue it or --overwrite "
-                         "to replace it")
+        hint = "--resume to continue it or --overwrite" if resumable else "--overwrite"
+        raise InputError(f"{out} already exists; pass {hint} to replace it")
     if getattr(args, "resume", False) and not exists:
         raise InputError(f"--resume: {out} does not exist")
 
@@ -313,7 +312,6 @@ def cmd_frequency(args: argparse.Namespace) -> int:
 
 def attractors_job(args: argparse.Namespace) -> Job:
     from .simulate import resolve
-    from .store import check_writable, refuse_existing
 
     if not args.ics or len(args.ics) < 2:
         raise InputError("attractors needs at least two --ic X,XDOT,PHI,PHIDOT")
@@ -325,8 +323,7 @@ def attractors_job(args: argparse.Namespace) -> Job:
         raise InputError(f"--sample-from {sample_from:g} s must lie in [0, t_end)")
     if not args.sample_dt > 0:
         raise InputError(f"--sample-dt must be positive, got {args.sample_dt!r}")
-    refuse_existing(args.out, args.overwrite)
-    check_writable(args.out)
+    _check_out(args.out, args, resumable=False)
 
     def execute(a: argparse.Namespace) -> int:
         from .simulate import simulate
@@ -380,8 +377,8 @@ def _spec_to_argv(spec: dict, source: str) -> list[str]:
         elif isinstance(value, bool):
             if value:
                 argv.append(flag)
-        elif isinstance(value, list) and key in ("wob", "ic") and (
-                not value or not isinstance(value[0], (int, float)) or key == "wob"):
+        elif isinstance(value, list) and (key == "wob" or (key == "ic" and value
+                                                            and isinstance(value[0], list))):
             for v in value:
                 argv += [flag, _state_text(v) if isinstance(v, list) else str(v)]
         elif isinstance(value, list):
@@ -436,18 +433,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     jobs: list[tuple[str, Job, argparse.Namespace]] = []
     outs: set[str] = set()
     for source, argv in specs:
-        run_flags = [f for f, on in (("--resume", args.resume), ("--overwrite", args.overwrite))
-                     if on]
-        if argv[0] != "simulate":
+        run_flags = ["--overwrite"] if args.overwrite else []
+        if argv[0] in ("length", "frequency"):
             run_flags += ["--quiet"] if args.quiet else []
-            if args.jobs and argv[0] in ("length", "frequency"):
-                run_flags += ["--jobs", str(args.jobs)]
+            run_flags += ["--jobs", str(args.jobs)] if args.jobs else []
         try:
             sub_args = parser.parse_args(argv + run_flags)
         except InputError as exc:
             raise InputError(f"{source}: {exc}") from None
-        if args.dry_run:
-            sub_args.resume = sub_args.overwrite = True   # existence is not an error in a dry run
+        sub_args.dry_run = args.dry_run
+        sub_args.run_resume = args.resume
         try:
             job = _job_for(sub_args)
         except InputError as exc:
@@ -460,6 +455,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _dry_run(jobs)
     worst = EXIT_OK
     for source, job, sub_args in jobs:
+        if getattr(sub_args, "skip", False):
+            print(f"run {source}: {job.out} is complete; skipped (--resume)", file=sys.stderr)
+            continue
         print(f"run {source}: {job.describe} -> {job.out}", file=sys.stderr)
         code = job.execute(sub_args)
         if code == EXIT_INTERRUPTED:
@@ -486,6 +484,7 @@ def simulate_job(args: argparse.Namespace) -> Job:
         raise InputError("a 'simulate' spec needs 'save' (the trajectory file)")
     _, settings = resolve(args.scenario, **model_changes(args))
     settings = settings.replace(**integration_changes(args))
+    _check_out(args.save, args, resumable=False)
     return Job("simulate", args.save, f"simulate {args.scenario}", 1, settings.t_end, cmd_simulate)
 
 

@@ -424,8 +424,9 @@ def omega_values(rpm_range: str | None, omega_range: str | None) -> np.ndarray:
 def estimate_seconds(job, n_jobs: int, calibration_span: float = 20.0) -> float:
     """Rough wall time of a job: a short calibration run of up to three of its points gives the
     cost per simulated second; followed chains cannot be split, so the longest one bounds it."""
-    from .simulate import simulate
+    from .simulate import simulate, warm_up
 
+    warm_up()                   # so that loading the numba cache is not counted as work
     spec = job.spec
     if spec is None:            # simulate / attractors: one parameter set, n runs in sequence
         return job.n_points * job.t_end * 2e-4

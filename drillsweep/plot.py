@@ -1,0 +1,1037 @@
+"""Figures of the paper (Figs 2-15) from drillsweep HDF5 files.
+
+Three layers, so that a notebook can take any of them:
+
+* readers (h5py, SI, no matplotlib): :func:`read_trajectory`, :func:`read_sweep`,
+  :func:`read_runs`;
+* Axes-level functions that draw on an ``Axes`` they are given and return what they drew:
+  :func:`plot_phase_portrait`, :func:`plot_time_history`, :func:`plot_sweep_line`,
+  :func:`plot_regime_markers`;
+* one ``figure_*`` function per figure kind, which makes a :class:`matplotlib.figure.Figure`
+  (or fills one passed as ``fig=``), lays out the panels and adds a footer naming the file, the
+  material set, the span and the discarded transient:
+
+  ======================  ====================  ======================================
+  function                paper                 source file
+  ======================  ====================  ======================================
+  figure_scenario         Figs 2-8              trajectory (``simulate --save``)
+  figure_length           Figs 9, 12, 13, 14    sweep, ``sweep="length"``
+  figure_enlargement      Fig 10                sweep, ``sweep="length"``, an l_dp range
+  figure_attractors       Fig 11                attractors file, or several trajectories
+  figure_frequency        Fig 15                sweep, ``sweep="frequency"``
+  ======================  ====================  ======================================
+
+Conventions (the paper's look): stick-slip is an open green circle and bit-bounce a small blue
+dot *on* the horizontal axis at the swept value; a failed point (status > 0) is a small red x
+there. In frequency sweeps the increasing-speed line is black solid with its markers on the
+bottom axis, the decreasing-speed line red dashed with its markers on the top axis (the text of
+Section 4.2; the caption of Fig 15 swaps the two). Only points with ``done == 1`` and
+``status == 0`` are drawn. The plotted amplitude is the highest local maximum in the analysis
+window (``x_peak_max``, ``phidot_peak_max``), or the highest value (``x_max``, ``phidot_max``)
+where the window held no interior maximum (a motion that has settled).
+
+Units on the axes: x in mm, x_dot in mm/s, l_dp in m, angles in rad, phi_dot and omega_mr in
+rad/s (an RPM axis on top is optional). Files are SI; the conversions happen only here.
+
+matplotlib is imported inside the functions, and no pyplot state is used: a figure made here is
+a plain ``Figure`` (displayed by Jupyter as the value of a cell, saved with ``fig.savefig``).
+Pass ``fig=plt.figure(...)`` to draw into a pyplot-managed figure instead.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import textwrap
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from .errors import InputError
+
+#: Metres to millimetres (x, x_dot and the gap are drawn in mm, mm/s).
+MM_PER_M = 1.0e3
+#: rad/s to RPM, for the optional secondary axis.
+RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+#: Exact international pound-force [N/lbf] (as drillsweep.units).
+N_PER_LBF = 4.4482216152605
+
+STICK_COLOR = "tab:green"
+BOUNCE_COLOR = "tab:blue"
+FAILED_COLOR = "tab:red"
+UP_STYLE = {"color": "black", "linestyle": "-"}
+DOWN_STYLE = {"color": "tab:red", "linestyle": "--"}
+SURFACE_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 0.9}
+
+#: Figure kinds known to :func:`make_figure` and the ``plot`` subcommand.
+FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors")
+
+COORD_LABEL = {"l_dp": r"drill-pipe length $l_{dp}$ [m]",
+               "omega_mr": r"rotary speed $\omega_{mr}$ [rad/s]"}
+PEAK_LABEL = {"x": r"highest peak of $x$ [mm]", "phidot": r"highest peak of $\dot\phi$ [rad/s]"}
+ALL_PEAKS_LABEL = {"x": r"peaks of $x$ [mm]", "phidot": r"peaks of $\dot\phi$ [rad/s]"}
+#: (highest local maximum, fallback highest value, all kept maxima, factor SI -> plot units)
+QUANTITY = {"x": ("x_peak_max", "x_max", "x_peaks", MM_PER_M),
+            "phidot": ("phidot_peak_max", "phidot_max", "phidot_peaks", 1.0)}
+
+LETTERS = "abcdefghijklmnopqrstuvwxyz"
+
+
+# --- readers (I/O only) ---------------------------------------------------------------------------
+
+def _plain(value: object) -> object:
+    """An HDF5 attribute as a plain Python value (str, float, int, list)."""
+    if isinstance(value, bytes):
+        return value.decode()
+    if isinstance(value, np.ndarray):
+        return [_plain(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _attrs(obj) -> dict[str, object]:
+    return {k: _plain(v) for k, v in obj.attrs.items()
+            if k not in ("DIMENSION_LIST", "REFERENCE_LIST", "CLASS", "NAME")}
+
+
+def _json_attr(attrs: Mapping[str, object], key: str) -> dict:
+    try:
+        out = json.loads(str(attrs.get(key, "{}")))
+    except ValueError:
+        return {}
+    return out if isinstance(out, dict) else {}
+
+
+def _open(path: str | os.PathLike):
+    """Open a drillsweep file for reading, or an InputError naming what is wrong."""
+    import h5py
+
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"cannot read {path}: no such file")
+    if p.is_dir():
+        raise InputError(f"cannot read {path}: is a directory")
+    try:
+        f = h5py.File(p, "r")
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: not an HDF5 file ({exc})") from None
+    if "kind" not in f.attrs:
+        f.close()
+        raise InputError(f"{path} is not a drillsweep file (no 'kind' attribute at its root)")
+    return f
+
+
+def file_kind(path: str | os.PathLike) -> tuple[str, str]:
+    """(``kind``, ``sweep``) root attributes of a drillsweep file (``sweep`` is "" if absent)."""
+    with _open(path) as f:
+        return str(_plain(f.attrs["kind"])), str(_plain(f.attrs.get("sweep", "")))
+
+
+TRAJECTORY_COLUMNS = ("t", "x", "x_dot", "phi", "phi_dot", "phi_mr", "twist", "gap")
+
+
+@dataclass(frozen=True)
+class TrajectoryData:
+    """A sampled trajectory as stored by ``simulate --save`` (SI), with its attributes.
+
+    ``attrs`` merges the file's root attributes with those of the group (the group's win).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    x_dot: np.ndarray
+    phi: np.ndarray
+    phi_dot: np.ndarray
+    phi_mr: np.ndarray
+    twist: np.ndarray
+    gap: np.ndarray
+    attrs: dict = field(repr=False)
+    source: str = ""
+
+    @property
+    def transient(self) -> float:
+        return float(self.attrs.get("transient", self.t[0]))
+
+    @property
+    def t_end(self) -> float:
+        return float(self.attrs.get("t_end", self.t[-1]))
+
+    @property
+    def s_0(self) -> float | None:
+        v = self.attrs.get("s_0", self.params.get("s_0"))
+        return None if v is None else float(v)
+
+    @property
+    def params(self) -> dict:
+        return _json_attr(self.attrs, "params_json")
+
+    @property
+    def metrics(self) -> dict:
+        return _json_attr(self.attrs, "metrics_json")
+
+    @property
+    def initial_state(self) -> tuple[float, ...]:
+        return tuple(float(v) for v in np.ravel(self.attrs.get("initial_state", [])))
+
+    @property
+    def label(self) -> str:
+        """The group's ``label`` attribute, else a description of the initial state."""
+        if self.attrs.get("label"):
+            return str(self.attrs["label"])
+        return describe_state(self.initial_state)
+
+    def window(self, tlim: tuple[float, float] | None = None) -> np.ndarray:
+        """Boolean mask of the samples in ``tlim`` (default: the analysis window t >= transient)."""
+        lo, hi = tlim if tlim is not None else (self.transient, math.inf)
+        return (self.t >= lo) & (self.t <= hi)
+
+
+def describe_state(state: Sequence[float]) -> str:
+    """'zero initial state', or the non-zero components with units: 'x_dot(0) = 0.003 m/s'."""
+    if len(state) != 4:
+        return "initial state unknown"
+    names = (("x", "m"), ("x_dot", "m/s"), ("phi", "rad"), ("phi_dot", "rad/s"))
+    parts = [f"{n}(0) = {v:.4g} {u}" for (n, u), v in zip(names, state) if v != 0.0]
+    return ", ".join(parts) if parts else "zero initial state"
+
+
+def read_trajectory(path: str | os.PathLike, group: str = "/") -> TrajectoryData:
+    """Read a trajectory (layout of ``simulate --save``) from the file's root or from ``group``."""
+    with _open(path) as f:
+        if group not in ("/", ""):
+            if group not in f or not hasattr(f[group], "keys"):
+                raise InputError(f"{path} has no group {group!r} (groups: "
+                                 f"{', '.join(k for k in f if hasattr(f[k], 'keys')) or 'none'})")
+            g = f[group]
+        else:
+            g = f
+        missing = [c for c in TRAJECTORY_COLUMNS if c not in g]
+        if missing:
+            where = f"{path}" + ("" if g is f else f" group {group!r}")
+            raise InputError(f"{where} holds no trajectory (missing {', '.join(missing)}; "
+                             f"kind={_plain(f.attrs['kind'])!r})")
+        columns = {c: np.asarray(g[c][()], dtype=float) for c in TRAJECTORY_COLUMNS}
+        attrs = _attrs(f)
+        if g is not f:
+            attrs.update(_attrs(g))
+        source = str(path) if g is f else f"{path}:{g.name}"
+    return TrajectoryData(**columns, attrs=attrs, source=source)
+
+
+def read_runs(paths: str | os.PathLike | Sequence[str | os.PathLike],
+              groups: Sequence[str] | None = None) -> list[TrajectoryData]:
+    """The runs of an attractors file (groups ``ic0``, ``ic1``, ...), or one run per trajectory file.
+
+    ``groups`` picks runs of an attractors file by group name.
+    """
+    if isinstance(paths, (str, os.PathLike)):
+        paths = [paths]
+    runs: list[TrajectoryData] = []
+    for path in paths:
+        kind, _ = file_kind(path)
+        if kind == "trajectory":
+            if groups:
+                raise InputError(f"--group does not apply to the trajectory file {path}")
+            runs.append(read_trajectory(path))
+        elif kind == "attractors":
+            with _open(path) as f:
+                names = _group_order(f)
+            chosen = _choose(names, groups, path) if groups else names
+            runs.extend(read_trajectory(path, g) for g in chosen)
+        else:
+            raise InputError(f"{path} is a {kind} file; attractor plots need an attractors file "
+                             "or trajectory files")
+    if not runs:
+        raise InputError("no runs to plot")
+    return runs
+
+
+def _group_order(f) -> list[str]:
+    """Group names in the order of ``groups_json``, else the file's order."""
+    order = _json_list(f.attrs.get("groups_json"))
+    present = [k for k in f if hasattr(f[k], "keys")]
+    if order:
+        return [g for g in order if g in present]
+    return present
+
+
+def _json_list(value: object) -> list[str]:
+    if value is None:
+        return []
+    try:
+        out = json.loads(str(_plain(value)))
+    except ValueError:
+        return []
+    return [str(v) for v in out] if isinstance(out, list) else []
+
+
+def _choose(names: Sequence[str], wanted: Sequence[str], path: object) -> list[str]:
+    """Groups named in ``wanted``, each an exact name or a prefix before '_' (``wob5000lbf``)."""
+    chosen: list[str] = []
+    for w in wanted:
+        hits = [n for n in names if n == w or n.startswith(f"{w}_")]
+        if not hits:
+            raise InputError(f"{path} has no group {w!r} (groups: {', '.join(names) or 'none'})")
+        chosen.extend(h for h in hits if h not in chosen)
+    return chosen
+
+
+@dataclass(frozen=True)
+class SweepLine:
+    """One sweep line (one HDF5 group): a coordinate and the variables along it, SI."""
+
+    name: str
+    attrs: dict
+    coordinate: str
+    coord: np.ndarray
+    data: dict = field(repr=False)
+
+    @property
+    def wob_N(self) -> float:
+        return float(self.attrs.get("wob_N", math.nan))
+
+    @property
+    def wob_lbf(self) -> float:
+        v = self.attrs.get("wob_lbf")
+        return float(v) if v is not None else self.wob_N / N_PER_LBF
+
+    @property
+    def ic(self) -> str:
+        return str(self.attrs.get("ic", ""))
+
+    @property
+    def direction(self) -> str:
+        return str(self.attrs.get("direction", "up"))
+
+    def var(self, name: str) -> np.ndarray:
+        if name not in self.data:
+            raise InputError(f"sweep group {self.name!r} has no variable {name!r}")
+        return self.data[name]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Points computed successfully: done == 1 and status == 0."""
+        return (self.var("done") == 1) & (self.var("status") == 0)
+
+    @property
+    def failed(self) -> np.ndarray:
+        """Points whose integration failed (status > 0)."""
+        return self.var("status") > 0
+
+    def flagged(self, flag: str) -> np.ndarray:
+        """Coordinate values of the good points where ``flag`` (stick_slip, bit_bounce) is 1."""
+        return self.coord[self.ok & (self.var(flag) == 1)]
+
+    def highest(self, quantity: str = "x") -> np.ndarray:
+        """Highest peak per point in SI, NaN where not a good point (see the module docstring)."""
+        peak, fallback, _, _ = QUANTITY[_quantity(quantity)]
+        y = np.array(self.var(peak), dtype=float)
+        if fallback in self.data:
+            y = np.where(np.isfinite(y), y, self.data[fallback])
+        return np.where(self.ok, y, np.nan)
+
+    def peaks(self, quantity: str = "x") -> tuple[np.ndarray, np.ndarray]:
+        """(coordinate, peak) pairs of every stored peak of the good points, SI."""
+        _, _, name, _ = QUANTITY[_quantity(quantity)]
+        p = np.array(self.var(name), dtype=float).reshape(self.coord.size, -1)
+        p[~self.ok] = np.nan
+        c = np.repeat(self.coord, p.shape[1])
+        keep = np.isfinite(p.ravel())
+        return c[keep], p.ravel()[keep]
+
+    def describe(self) -> str:
+        """'restarted', 'followed', plus 'decreasing' for a downward line."""
+        ic = {"restarted": "restarted from the zero state",
+              "followed": "previous attractor followed"}.get(self.ic, self.ic or self.name)
+        return ic if self.direction != "down" else f"{ic}, decreasing"
+
+
+@dataclass(frozen=True)
+class SweepData:
+    """A sweep file: root attributes and its lines in the file's order."""
+
+    path: str
+    attrs: dict
+    lines: dict
+
+    @property
+    def sweep(self) -> str:
+        return str(self.attrs.get("sweep", ""))
+
+    def select(self, groups: Sequence[str] | None = None) -> list[SweepLine]:
+        names = list(self.lines)
+        chosen = _choose(names, groups, self.path) if groups else names
+        return [self.lines[n] for n in chosen]
+
+
+def read_sweep(path: str | os.PathLike) -> SweepData:
+    """Read every line of a sweep file into memory (they are small: one row per point)."""
+    with _open(path) as f:
+        attrs = _attrs(f)
+        if attrs.get("kind") != "sweep":
+            raise InputError(f"{path} is a {attrs.get('kind')} file, not a sweep file")
+        lines: dict[str, SweepLine] = {}
+        for name in _group_order(f):
+            g = f[name]
+            gattrs = _attrs(g)
+            coordinate = str(gattrs.get("coordinate") or
+                             ("l_dp" if "l_dp" in g else "omega_mr" if "omega_mr" in g else ""))
+            if coordinate not in g:
+                raise InputError(f"{path} group {name!r} has no coordinate "
+                                 f"{coordinate or 'l_dp/omega_mr'}")
+            data = {k: g[k][()] for k in g if hasattr(g[k], "shape")}
+            coord = np.asarray(data.pop(coordinate), dtype=float)
+            lines[name] = SweepLine(name, gattrs, coordinate, coord, data)
+    if not lines:
+        raise InputError(f"{path} holds no sweep lines")
+    return SweepData(str(path), attrs, lines)
+
+
+# --- Axes-level functions ------------------------------------------------------------------------
+
+def _quantity(q: str) -> str:
+    if q not in QUANTITY:
+        raise InputError(f"unknown quantity {q!r} (known: {', '.join(QUANTITY)})")
+    return q
+
+
+def _strip_transform(ax, side: str):
+    """x in data units, y in axes units (0 = bottom axis, 1 = top axis)."""
+    from matplotlib.transforms import blended_transform_factory
+
+    if side not in ("bottom", "top"):
+        raise InputError(f"marker side must be 'bottom' or 'top', got {side!r}")
+    return blended_transform_factory(ax.transData, ax.transAxes), (0.0 if side == "bottom" else 1.0)
+
+
+def _clip_to_columns(ax, artist) -> None:
+    """Clip horizontally at the Axes edges but let a marker straddle the bottom/top axis line."""
+    from matplotlib.transforms import Bbox, TransformedBbox
+
+    artist.set_clip_path(None)
+    artist.set_clip_box(TransformedBbox(Bbox([[0.0, -1.0], [1.0, 2.0]]), ax.transAxes))
+    artist.set_clip_on(True)
+
+
+def plot_regime_markers(ax, stick_slip: Iterable[float] = (), bit_bounce: Iterable[float] = (),
+                        failed: Iterable[float] = (), side: str = "bottom") -> dict:
+    """Mark stick-slip (open green circles), bit-bounce (blue dots) and failed points (red x).
+
+    Each argument is the coordinate values (data units of the x axis) to mark. The markers sit on
+    the bottom (``side="bottom"``) or top axis line, whatever the y limits; they are clipped at
+    the left and right edges when the view is zoomed.
+
+    Returns:
+        ``{"stick_slip": Line2D, "bit_bounce": Line2D, "failed": Line2D}`` (gids the same).
+    """
+    transform, y = _strip_transform(ax, side)
+    styles = {
+        "stick_slip": dict(marker="o", markersize=6.5, markerfacecolor="none",
+                           markeredgecolor=STICK_COLOR, markeredgewidth=1.1, label="stick-slip",
+                           zorder=6),
+        "bit_bounce": dict(marker="o", markersize=2.6, markerfacecolor=BOUNCE_COLOR,
+                           markeredgecolor=BOUNCE_COLOR, markeredgewidth=0.0, label="bit-bounce",
+                           zorder=7),
+        "failed": dict(marker="x", markersize=4.0, color=FAILED_COLOR, markeredgewidth=1.0,
+                       label="failed point", zorder=8),
+    }
+    out = {}
+    for name, xs in (("stick_slip", stick_slip), ("bit_bounce", bit_bounce), ("failed", failed)):
+        xs = np.asarray(list(xs), dtype=float)
+        (line,) = ax.plot(xs, np.full(xs.shape, y), linestyle="none", transform=transform,
+                          gid=name, **styles[name])
+        _clip_to_columns(ax, line)
+        out[name] = line
+    return out
+
+
+def plot_sweep_line(ax, line: SweepLine, quantity: str = "x", *, all_peaks: bool = False,
+                    markers: str | None = "bottom", label: str | None = None,
+                    color: str = "black", linestyle: str = "-", linewidth: float = 0.9) -> dict:
+    """Draw one sweep line: highest peak vs the swept coordinate, with its regime markers.
+
+    Args:
+        ax: the Axes.
+        line: a :class:`SweepLine` (from :func:`read_sweep`).
+        quantity: ``"x"`` (axial, drawn in mm) or ``"phidot"`` (torsional, rad/s).
+        all_peaks: draw every stored peak of each point as a small dot (bifurcation-diagram
+            style) instead of the line of highest peaks.
+        markers: ``"bottom"``, ``"top"`` or ``None``: where to put stick-slip / bit-bounce marks.
+
+    Returns:
+        a dict with ``"line"`` (or ``"peaks"`` when ``all_peaks``) and, if ``markers``, the
+        entries of :func:`plot_regime_markers`.
+    """
+    quantity = _quantity(quantity)
+    scale = QUANTITY[quantity][3]
+    out: dict = {}
+    if all_peaks:
+        c, p = line.peaks(quantity)
+        (out["peaks"],) = ax.plot(c, p * scale, linestyle="none", marker="o", markersize=1.3,
+                                  markeredgewidth=0.0, color=color, label=label, gid="peaks")
+    else:
+        order = np.argsort(line.coord, kind="stable")
+        y = line.highest(quantity)[order] * scale
+        (out["line"],) = ax.plot(line.coord[order], y, color=color, linestyle=linestyle,
+                                 linewidth=linewidth, label=label, gid="highest_peak")
+    if markers is not None:
+        out.update(plot_regime_markers(ax, line.flagged("stick_slip"), line.flagged("bit_bounce"),
+                                       line.coord[line.failed], side=markers))
+    return out
+
+
+def plot_phase_portrait(ax, traj: TrajectoryData, plane: str = "axial", *,
+                        tlim: tuple[float, float] | None = None, surface: bool = True,
+                        **line_kw) -> dict:
+    """Phase portrait over the analysis window t >= transient (or ``tlim``).
+
+    ``plane="axial"``: x [mm] vs x_dot [mm/s], with the formation surface ±s_0 as dotted
+    vertical lines (the surface x = s_0 sin(n_b phi) moves between them). ``plane="torsional"``:
+    phi_mr - phi [rad] vs phi_dot [rad/s], with the stick line phi_dot = 0.
+
+    Returns:
+        ``{"orbit": Line2D, "surface": [Line2D, ...]}``.
+    """
+    if plane not in ("axial", "torsional"):
+        raise InputError(f"plane must be 'axial' or 'torsional', got {plane!r}")
+    m = traj.window(tlim)
+    kw = {"color": "black", "linewidth": 0.5} | line_kw
+    out: dict = {"surface": []}
+    if plane == "axial":
+        (out["orbit"],) = ax.plot(traj.x[m] * MM_PER_M, traj.x_dot[m] * MM_PER_M, **kw)
+        ax.set_xlabel(r"axial displacement $x$ [mm]")
+        ax.set_ylabel(r"axial velocity $\dot x$ [mm/s]")
+        if surface and traj.s_0:
+            for sign in (-1.0, 1.0):
+                out["surface"].append(ax.axvline(sign * traj.s_0 * MM_PER_M, gid="surface",
+                                                 **SURFACE_STYLE))
+    else:
+        (out["orbit"],) = ax.plot(traj.twist[m], traj.phi_dot[m], **kw)
+        ax.set_xlabel(r"twist $\phi_{mr}-\phi$ [rad]")
+        ax.set_ylabel(r"bit speed $\dot\phi$ [rad/s]")
+        if surface:
+            out["surface"].append(ax.axhline(0.0, gid="stick_line", **SURFACE_STYLE))
+    return out
+
+
+TIME_VARIABLES = {
+    # name: (columns, factor, y label)
+    "phi": (("phi", "phi_mr"), 1.0, r"angle $\phi$, $\phi_{mr}$ [rad]"),
+    "twist": (("twist",), 1.0, r"twist $\phi_{mr}-\phi$ [rad]"),
+    "phi_dot": (("phi_dot",), 1.0, r"bit speed $\dot\phi$ [rad/s]"),
+    "x": (("x",), MM_PER_M, r"axial displacement $x$ [mm]"),
+    "x_dot": (("x_dot",), MM_PER_M, r"axial velocity $\dot x$ [mm/s]"),
+    "gap": (("gap",), MM_PER_M, r"penetration $x - s_0\sin(n_b\phi)$ [mm]"),
+}
+_TIME_STYLE = {"phi": dict(color="black", linestyle="-", label=r"bit $\phi$"),
+               "phi_mr": dict(color="tab:red", linestyle="--", label=r"rotary table $\phi_{mr}$")}
+
+
+def plot_time_history(ax, traj: TrajectoryData, variable: str, *,
+                      tlim: tuple[float, float] | None = None, surface: bool = True,
+                      **line_kw) -> list:
+    """Time history of ``variable`` (phi [with phi_mr], twist, phi_dot, x, x_dot, gap).
+
+    Over the analysis window by default, or ``tlim`` = (t0, t1) [s]. On x the formation surface
+    ±s_0 is drawn as dotted lines; on the gap, the contact boundary 0 (contact above, none
+    below); on phi_dot, the stick line 0.
+
+    Returns:
+        the list of Line2D drawn (data lines first, then reference lines).
+    """
+    if variable not in TIME_VARIABLES:
+        raise InputError(f"unknown time-history variable {variable!r} "
+                         f"(known: {', '.join(TIME_VARIABLES)})")
+    columns, factor, ylabel = TIME_VARIABLES[variable]
+    m = traj.window(tlim)
+    drawn = []
+    for col in columns:
+        kw = {"color": "black", "linewidth": 0.7} | _TIME_STYLE.get(col, {}) | line_kw
+        (ln,) = ax.plot(traj.t[m], getattr(traj, col)[m] * factor, **kw)
+        drawn.append(ln)
+    if len(columns) > 1:
+        ax.legend(loc="upper left", fontsize="small", frameon=False)
+    if surface:
+        if variable == "x" and traj.s_0:
+            drawn += [ax.axhline(sign * traj.s_0 * MM_PER_M, gid="surface", **SURFACE_STYLE)
+                      for sign in (-1.0, 1.0)]
+        elif variable in ("gap", "phi_dot"):
+            drawn.append(ax.axhline(0.0, gid="surface" if variable == "gap" else "stick_line",
+                                    **SURFACE_STYLE))
+    ax.set_xlabel(r"time $t$ [s]")
+    ax.set_ylabel(ylabel)
+    if tlim is not None:
+        ax.set_xlim(*tlim)
+    return drawn
+
+
+# --- figure helpers ------------------------------------------------------------------------------
+
+def _new_figure(fig, size: tuple[float, float]):
+    if fig is not None:
+        return fig
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=size, layout="constrained")
+
+
+def _add_footer(fig, parts: Sequence[str], width: int = 150) -> None:
+    """A small grey caption at the bottom of the figure, with room kept for it by the layout."""
+    text = "\n".join(textwrap.wrap(" · ".join(p for p in parts if p), width=width))
+    n_lines = text.count("\n") + 1
+    height_in = fig.get_size_inches()[1]
+    frac = min(0.25, (0.17 * n_lines + 0.12) / height_in)
+    engine = fig.get_layout_engine()
+    if engine is not None and hasattr(engine, "set"):
+        try:
+            engine.set(rect=(0.0, frac, 1.0, 1.0 - 0.0))
+        except TypeError:  # a layout engine without rect
+            pass
+    fig.text(0.01, 0.04 / height_in, text, ha="left", va="bottom", fontsize=7, color="0.35",
+             gid="footer")
+
+
+def _window_text(attrs: Mapping[str, object]) -> str:
+    t_end, transient = attrs.get("t_end"), attrs.get("transient")
+    if t_end is None:
+        return ""
+    tr = float(transient or 0.0)
+    return (f"span t_end = {float(t_end):g} s, transient {tr:g} s discarded "
+            f"(analysis window [{tr:g}, {float(t_end):g}] s)")
+
+
+def _tolerance_text(attrs: Mapping[str, object]) -> str:
+    if attrs.get("rtol") is None:
+        return ""
+    return f"rtol {float(attrs['rtol']):g}, atol {float(attrs.get('atol', math.nan)):g}"
+
+
+def trajectory_footer(traj: TrajectoryData) -> list[str]:
+    a = traj.attrs
+    return [traj.source, f"scenario {a.get('scenario', '?')}", f"materials {a.get('materials', '?')}",
+            _window_text(a), describe_state(traj.initial_state), _tolerance_text(a)]
+
+
+def sweep_footer(sweep: SweepData, lines: Sequence[SweepLine]) -> list[str]:
+    a = sweep.attrs
+    n_ok = sum(int(ln.ok.sum()) for ln in lines)
+    n_failed = sum(int(ln.failed.sum()) for ln in lines)
+    n_all = sum(ln.coord.size for ln in lines)
+    counts = f"{n_ok} of {n_all} points drawn"
+    if n_failed:
+        counts += f", {n_failed} failed (red x)"
+    return [sweep.path, f"{a.get('sweep', '?')} sweep", f"materials {a.get('materials', '?')}",
+            _window_text(a), _tolerance_text(a), counts]
+
+
+def _wob_text(line: SweepLine) -> str:
+    return f"WOB {line.wob_lbf:,.0f} lbf ({line.wob_N / 1e3:.2f} kN)"
+
+
+def _params_text(traj: TrajectoryData) -> str:
+    p = traj.params
+    parts = []
+    if "F_b" in p:
+        parts.append(f"WOB {p['F_b'] / 1e3:.4g} kN")
+    if "omega_mr" in p:
+        parts.append(f"$\\omega_{{mr}}$ = {p['omega_mr']:.4g} rad/s")
+    if "l_dp" in p:
+        parts.append(f"$l_{{dp}}$ = {p['l_dp']:g} m")
+    return ", ".join(parts)
+
+
+def _regime_text(traj: TrajectoryData) -> str:
+    m = traj.metrics
+    if "stick_slip" not in m:
+        return ""
+    yes = {True: "yes", False: "no"}
+    return (f"stick-slip {yes[bool(m['stick_slip'])]}, bit-bounce {yes[bool(m['bit_bounce'])]}")
+
+
+def _marker_legend_handles(failed: bool) -> list:
+    from matplotlib.lines import Line2D
+
+    handles = [
+        Line2D([], [], linestyle="none", marker="o", markersize=6.5, markerfacecolor="none",
+               markeredgecolor=STICK_COLOR, markeredgewidth=1.1, label="stick-slip"),
+        Line2D([], [], linestyle="none", marker="o", markersize=3, markerfacecolor=BOUNCE_COLOR,
+               markeredgewidth=0.0, label="bit-bounce"),
+    ]
+    if failed:
+        handles.append(Line2D([], [], linestyle="none", marker="x", markersize=4,
+                              color=FAILED_COLOR, label="failed point"))
+    return handles
+
+
+def _floor_at_zero(ax) -> None:
+    """Amplitude axes start at 0 when everything drawn is non-negative (markers sit there)."""
+    lo, hi = ax.get_ylim()
+    ys = [np.asarray(ln.get_ydata(), float) for ln in ax.get_lines()
+          if ln.get_gid() in ("highest_peak", "peaks")]
+    ys = np.concatenate(ys) if ys else np.array([])
+    ys = ys[np.isfinite(ys)]
+    if ys.size == 0:
+        ax.set_ylim(0.0, 1.0)
+        ax.text(0.5, 0.5, "no computed points", transform=ax.transAxes, ha="center",
+                va="center", color="0.5")
+    elif ys.min() >= 0.0:
+        ax.set_ylim(0.0, hi)
+
+
+def _fit_y_to_xlim(ax, xlim: tuple[float, float]) -> None:
+    """Autoscale y to the data inside xlim (matplotlib scales to all data)."""
+    ys = []
+    for ln in ax.get_lines():
+        if ln.get_gid() not in ("highest_peak", "peaks"):
+            continue
+        x, y = (np.asarray(v, float) for v in ln.get_data())
+        keep = (x >= xlim[0]) & (x <= xlim[1]) & np.isfinite(y)
+        ys.append(y[keep])
+    ys = np.concatenate(ys) if ys else np.array([])
+    if ys.size:
+        lo, hi = float(ys.min()), float(ys.max())
+        pad = 0.06 * (hi - lo) if hi > lo else max(abs(hi) * 0.05, 1e-3)
+        ax.set_ylim(lo - pad, hi + pad)
+
+
+def _check_xlim(xlim) -> tuple[float, float] | None:
+    if xlim is None:
+        return None
+    try:
+        a, b = (float(v) for v in xlim)
+    except (TypeError, ValueError):
+        raise InputError(f"xlim must be two numbers (A, B), got {xlim!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b) and a < b):
+        raise InputError(f"xlim must be two finite numbers A < B, got {xlim!r}")
+    return a, b
+
+
+def _sweep(source, kind: str) -> SweepData:
+    sweep = source if isinstance(source, SweepData) else read_sweep(source)
+    if sweep.sweep != kind:
+        raise InputError(f"{sweep.path} is a {sweep.sweep or 'unknown'} sweep; "
+                         f"this figure needs a {kind} sweep")
+    return sweep
+
+
+def _one_wob(sweep: SweepData, groups: Sequence[str] | None) -> list[SweepLine]:
+    """The lines of one WOB: those named by ``groups``, else every line of the first WOB."""
+    lines = sweep.select(groups)
+    wobs = sorted({round(ln.wob_N, 6) for ln in lines})
+    if groups and len(wobs) > 1:
+        raise InputError(f"the groups given span {len(wobs)} WOB values "
+                         f"({', '.join(ln.name for ln in lines)}); a length figure shows one WOB")
+    first = lines[0].wob_N
+    lines = [ln for ln in lines if math.isclose(ln.wob_N, first, rel_tol=1e-9)]
+    ic_rank = {"restarted": 0, "followed": 1}
+    return sorted(lines, key=lambda ln: (ic_rank.get(ln.ic, 2), ln.direction != "up"))
+
+
+# --- figures -------------------------------------------------------------------------------------
+
+def figure_length(source, groups: Sequence[str] | None = None, *, all_peaks: bool = False,
+                  xlim: tuple[float, float] | None = None, fig=None):
+    """Figs 9, 12-14: axial and torsional peaks vs l_dp for one WOB.
+
+    Rows: one per sweep line of that WOB, restarted (a, b) before followed (c, d); columns:
+    highest x peak [mm] and highest phi_dot peak [rad/s]. Stick-slip and bit-bounce on the axis.
+
+    Args:
+        source: a sweep file path or :class:`SweepData` with ``sweep="length"``.
+        groups: group names (or WOB prefixes such as ``"wob10000lbf"``) to draw; they must share
+            one WOB. Default: every line of the first WOB in the file.
+        all_peaks: every stored peak per point as dots, instead of the highest one.
+        xlim: (l_dp min, l_dp max) [m].
+
+    Returns:
+        the Figure; its axes are ``fig.axes`` in reading order.
+    """
+    sweep = _sweep(source, "length")
+    lines = _one_wob(sweep, groups)
+    xlim = _check_xlim(xlim)
+    fig = _new_figure(fig, (10.0, 2.9 * len(lines) + 1.3))
+    axes = np.atleast_2d(fig.subplots(len(lines), 2, sharex=True, squeeze=False))
+    letters = iter(LETTERS)
+    for row, line in zip(axes, lines):
+        for ax, quantity, what in zip(row, ("x", "phidot"), ("axial", "torsional")):
+            plot_sweep_line(ax, line, quantity, all_peaks=all_peaks)
+            ax.set_title(f"({next(letters)}) {what}, {line.describe()}", loc="left",
+                         fontsize="medium")
+            ax.set_ylabel((ALL_PEAKS_LABEL if all_peaks else PEAK_LABEL)[quantity])
+            if xlim:
+                ax.set_xlim(*xlim)
+                _fit_y_to_xlim(ax, xlim)
+            _floor_at_zero(ax)
+    for ax in axes[-1]:
+        ax.set_xlabel(COORD_LABEL["l_dp"])
+    fig.suptitle(f"Drill-pipe length sweep, {_wob_text(lines[0])}")
+    fig.legend(handles=_marker_legend_handles(any(ln.failed.any() for ln in lines)),
+               loc="outside upper right", ncols=3, frameon=False, fontsize="small")
+    _add_footer(fig, sweep_footer(sweep, lines))
+    return fig
+
+
+def figure_enlargement(source, xlim: tuple[float, float], groups: Sequence[str] | None = None, *,
+                       all_peaks: bool = False, fig=None):
+    """Fig 10: the axial panel(s) of a length sweep enlarged over ``xlim`` = (A, B) [m].
+
+    One panel per sweep line of the WOB (see :func:`figure_length` for ``groups``), y fitted to
+    the points inside the range.
+    """
+    xlim = _check_xlim(xlim)
+    if xlim is None:
+        raise InputError("the enlargement figure needs an l_dp range (--xlim A:B)")
+    sweep = _sweep(source, "length")
+    lines = _one_wob(sweep, groups)
+    fig = _new_figure(fig, (9.0, 2.8 * len(lines) + 1.3))
+    axes = fig.subplots(len(lines), 1, sharex=True, squeeze=False)[:, 0]
+    for letter, ax, line in zip(LETTERS, axes, lines):
+        plot_sweep_line(ax, line, "x", all_peaks=all_peaks)
+        ax.set_xlim(*xlim)
+        _fit_y_to_xlim(ax, xlim)
+        ax.set_title(f"({letter}) axial, {line.describe()}", loc="left", fontsize="medium")
+        ax.set_ylabel((ALL_PEAKS_LABEL if all_peaks else PEAK_LABEL)["x"])
+    axes[-1].set_xlabel(COORD_LABEL["l_dp"])
+    fig.suptitle(f"Axial amplitude peaks, $l_{{dp}}$ from {xlim[0]:g} to {xlim[1]:g} m, "
+                 f"{_wob_text(lines[0])}")
+    fig.legend(handles=_marker_legend_handles(any(ln.failed.any() for ln in lines)),
+               loc="outside upper right", ncols=3, frameon=False, fontsize="small")
+    _add_footer(fig, sweep_footer(sweep, lines))
+    return fig
+
+
+def figure_frequency(source, groups: Sequence[str] | None = None, *, all_peaks: bool = False,
+                     xlim: tuple[float, float] | None = None, rpm_axis: bool = False,
+                     ncols: int = 2, fig=None):
+    """Fig 15: highest x peak vs omega_mr, one panel per WOB.
+
+    Increasing speed: black solid, stick-slip / bit-bounce on the bottom axis; decreasing speed:
+    red dashed, markers on the top axis.
+
+    Args:
+        source: a sweep file path or :class:`SweepData` with ``sweep="frequency"``.
+        groups: group names or WOB prefixes (``"wob5000lbf"``); default: all lines.
+        rpm_axis: add a secondary axis in RPM on top.
+        ncols: panels per row (the grid is filled row by row in order of WOB).
+    """
+    sweep = _sweep(source, "frequency")
+    lines = sweep.select(groups)
+    xlim = _check_xlim(xlim)
+    wobs: list[float] = []
+    for ln in lines:
+        if not any(math.isclose(ln.wob_N, w, rel_tol=1e-9) for w in wobs):
+            wobs.append(ln.wob_N)
+    wobs.sort()
+    ncols = max(1, min(ncols, len(wobs)))
+    nrows = math.ceil(len(wobs) / ncols)
+    fig = _new_figure(fig, (5.0 * ncols, 2.8 * nrows + 1.4))
+    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False)
+    for ax in axes.ravel()[len(wobs):]:
+        ax.remove()
+    several_ic = len({ln.ic for ln in lines}) > 1
+    for letter, ax, wob in zip(LETTERS, axes.ravel(), wobs):
+        mine = [ln for ln in lines if math.isclose(ln.wob_N, wob, rel_tol=1e-9)]
+        for ln in sorted(mine, key=lambda ln: ln.direction != "up"):
+            up = ln.direction != "down"
+            style = UP_STYLE if up else DOWN_STYLE
+            label = "increasing $\\omega_{mr}$" if up else "decreasing $\\omega_{mr}$"
+            if several_ic:
+                label += f" ({ln.ic})"
+            plot_sweep_line(ax, ln, "x", all_peaks=all_peaks, markers="bottom" if up else "top",
+                            label=label, **style)
+        ax.set_title(f"({letter}) {_wob_text(mine[0])}", loc="left", fontsize="medium")
+        ax.set_ylabel((ALL_PEAKS_LABEL if all_peaks else PEAK_LABEL)["x"])
+        if xlim:
+            ax.set_xlim(*xlim)
+            _fit_y_to_xlim(ax, xlim)
+        _floor_at_zero(ax)
+        if rpm_axis:
+            sec = ax.secondary_xaxis("top", functions=(lambda w: w * RPM_PER_RAD_S,
+                                                       lambda r: r / RPM_PER_RAD_S))
+            sec.set_xlabel("[RPM]", fontsize="small")
+    shown = axes.ravel()[:len(wobs)]
+    for i, ax in enumerate(shown):
+        if i + ncols >= len(shown):  # lowest panel of its column
+            ax.xaxis.set_tick_params(labelbottom=True)
+            ax.set_xlabel(COORD_LABEL["omega_mr"])
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], linewidth=1.0, label="increasing $\\omega_{mr}$ "
+                      "(stick-slip / bit-bounce on the bottom axis)", **UP_STYLE),
+               Line2D([], [], linewidth=1.0, label="decreasing $\\omega_{mr}$ "
+                      "(on the top axis)", **DOWN_STYLE)]
+    handles += _marker_legend_handles(any(ln.failed.any() for ln in lines))
+    fig.suptitle("Rotary-speed sweeps: axial amplitude peaks")
+    fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 3),
+               frameon=False, fontsize="small")
+    _add_footer(fig, sweep_footer(sweep, lines))
+    return fig
+
+
+SCENARIO_LAYOUT = (("x", "phi"), ("x_dot", "twist"), ("gap", "phi_dot"))
+
+
+def figure_scenario(source, group: str = "/", *, tlim: tuple[float, float] | None = None,
+                    fig=None):
+    """Figs 2-8 for one trajectory: phase portraits on top, time histories below.
+
+    Top row: (a) axial phase portrait x-x_dot, (b) torsional phi_mr - phi vs phi_dot, over the
+    analysis window t >= transient. Below, left (axial): x with ±s_0, x_dot, and the
+    penetration g = x - s_0 sin(n_b phi) (contact for g > 0, bit-bounce where g < 0); right
+    (torsional): phi and phi_mr, phi_mr - phi, phi_dot. ``tlim`` = (t0, t1) [s] limits the time
+    histories (default: the analysis window).
+    """
+    traj = source if isinstance(source, TrajectoryData) else read_trajectory(source, group)
+    tlim = _check_xlim(tlim)
+    if not traj.window().any():
+        raise InputError(f"{traj.source} has no samples in the analysis window "
+                         f"t >= {traj.transient:g} s")
+    if tlim is not None and not traj.window(tlim).any():
+        raise InputError(f"{traj.source} has no samples in {tlim[0]:g} <= t <= {tlim[1]:g} s "
+                         f"(samples span {traj.t[0]:g} to {traj.t[-1]:g} s)")
+    fig = _new_figure(fig, (10.0, 11.5))
+    gs = fig.add_gridspec(4, 2, height_ratios=(1.7, 1.0, 1.0, 1.0))
+    letters = iter(LETTERS)
+    for col, plane in enumerate(("axial", "torsional")):
+        ax = fig.add_subplot(gs[0, col])
+        plot_phase_portrait(ax, traj, plane)
+        ax.set_title(f"({next(letters)}) {plane} phase portrait, "
+                     f"t ≥ {traj.transient:g} s", loc="left", fontsize="medium")
+    window = tlim if tlim is not None else (traj.transient, float(traj.t[-1]))
+    first = None
+    for row, pair in enumerate(SCENARIO_LAYOUT, start=1):
+        for col, var in enumerate(pair):
+            ax = fig.add_subplot(gs[row, col], sharex=first)
+            first = first or ax
+            plot_time_history(ax, traj, var, tlim=window)
+            if row < len(SCENARIO_LAYOUT):
+                ax.set_xlabel("")
+                ax.tick_params(labelbottom=False)
+            ax.set_title(f"({next(letters)})", loc="left", fontsize="medium")
+    title = f"Scenario {traj.attrs.get('scenario', '?')}"
+    extra = ", ".join(t for t in (_params_text(traj), _regime_text(traj)) if t)
+    fig.suptitle(f"{title}: {extra}" if extra else title)
+    _add_footer(fig, trajectory_footer(traj))
+    return fig
+
+
+_RUN_COLORS = ("black", "tab:red", "tab:blue", "tab:green", "tab:purple", "tab:orange")
+
+
+def figure_attractors(sources, groups: Sequence[str] | None = None, *, overlay: bool = False,
+                      fig=None):
+    """Fig 11: axial and torsional phase portraits of runs from different initial states.
+
+    Args:
+        sources: an attractors file (runs in groups ``ic0``, ``ic1``, ...), one or more
+            trajectory files, or a list of :class:`TrajectoryData`.
+        groups: runs of an attractors file to draw (default all).
+        overlay: draw all runs in one row of two panels, one colour per run, instead of one row
+            per run.
+    """
+    if isinstance(sources, TrajectoryData):
+        runs = [sources]
+    elif isinstance(sources, (list, tuple)) and sources and all(
+            isinstance(s, TrajectoryData) for s in sources):
+        runs = list(sources)
+    else:
+        runs = read_runs(sources, groups)
+    nrows = 1 if overlay else len(runs)
+    fig = _new_figure(fig, (10.0, (4.6 if overlay else 3.4 * nrows) + 1.3))
+    axes = fig.subplots(nrows, 2, squeeze=False)
+    letters = iter(LETTERS)
+    for i, run in enumerate(runs):
+        row = axes[0] if overlay else axes[i]
+        color = _RUN_COLORS[i % len(_RUN_COLORS)] if overlay else "black"
+        for ax, plane in zip(row, ("axial", "torsional")):
+            plot_phase_portrait(ax, run, plane, color=color, label=run.label,
+                                alpha=0.8 if overlay else 1.0, surface=(i == 0 or not overlay))
+            if not overlay:
+                ax.set_title(f"({next(letters)}) {plane}, {run.label}", loc="left",
+                             fontsize="medium")
+    if overlay:
+        for ax, plane in zip(axes[0], ("axial", "torsional")):
+            ax.set_title(f"({next(letters)}) {plane}", loc="left", fontsize="medium")
+        axes[0, 0].legend(fontsize="small", loc="best")
+    same = len({json.dumps(r.params, sort_keys=True) for r in runs}) == 1
+    head = _params_text(runs[0])
+    fig.suptitle("Coexisting attractors" + (f" at {head}" if head else "") +
+                 ("" if same else " (the runs have different parameters!)"))
+    footer = [r.source for r in runs] + [f"materials {runs[0].attrs.get('materials', '?')}",
+                                         _window_text(runs[0].attrs)]
+    _add_footer(fig, footer)
+    return fig
+
+
+def natural_figure(kind: str, sweep: str = "") -> str:
+    """The figure kind a file of this ``kind`` (and ``sweep``) is drawn as by default."""
+    if kind == "trajectory":
+        return "scenario"
+    if kind == "attractors":
+        return "attractors"
+    if kind == "sweep":
+        if sweep in ("length", "frequency"):
+            return sweep
+        raise InputError(f"sweep file with unknown sweep={sweep!r} (expected length or frequency)")
+    raise InputError(f"no figure for a file of kind {kind!r}")
+
+
+def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *,
+                groups: Sequence[str] | None = None, xlim: tuple[float, float] | None = None,
+                all_peaks: bool = False, overlay: bool = False, rpm_axis: bool = False, fig=None):
+    """Dispatch used by the CLI: check the files fit the figure kind and draw it.
+
+    ``figure=None`` picks the natural figure of the file(s) (:func:`natural_figure`); two or more
+    trajectory files default to ``attractors``.
+    """
+    paths = list(paths)
+    if not paths:
+        raise InputError("no input file")
+    kinds = [file_kind(p) for p in paths]
+    if figure is None:
+        if len(paths) > 1:
+            if all(k == "trajectory" for k, _ in kinds):
+                figure = "attractors"
+            else:
+                raise InputError("several input files are only drawn together as attractors "
+                                 "(trajectory files)")
+        else:
+            figure = natural_figure(*kinds[0])
+    if figure not in FIGURES:
+        raise InputError(f"unknown figure {figure!r} (known: {', '.join(FIGURES)})")
+    if figure == "attractors":
+        if len(paths) == 1 and kinds[0][0] != "attractors":
+            raise InputError(f"the attractors figure needs an attractors file or two or more "
+                             f"trajectory files; {paths[0]} is a {kinds[0][0]} file")
+        return figure_attractors(paths, groups, overlay=overlay, fig=fig)
+    if len(paths) > 1:
+        raise InputError(f"the {figure} figure takes one file, got {len(paths)}")
+    path, (kind, sweep) = paths[0], kinds[0]
+    if figure == "scenario":
+        if kind == "trajectory":
+            if groups:
+                raise InputError(f"--group does not apply to the trajectory file {path}")
+            return figure_scenario(path, tlim=xlim, fig=fig)
+        if kind == "attractors":
+            if not groups or len(groups) != 1:
+                raise InputError(f"{path} holds several runs; pick one with --group")
+            return figure_scenario(path, groups[0], tlim=xlim, fig=fig)
+        raise InputError(f"the scenario figure needs a trajectory file; {path} is a {kind} file")
+    if kind != "sweep":
+        raise InputError(f"the {figure} figure needs a sweep file; {path} is a {kind} file")
+    if figure in ("length", "enlargement") and sweep != "length":
+        raise InputError(f"the {figure} figure needs a length sweep; {path} is a {sweep} sweep")
+    if figure == "frequency" and sweep != "frequency":
+        raise InputError(f"the frequency figure needs a frequency sweep; {path} is a {sweep} sweep")
+    if figure == "length":
+        return figure_length(path, groups, all_peaks=all_peaks, xlim=xlim, fig=fig)
+    if figure == "enlargement":
+        if xlim is None:
+            raise InputError("the enlargement figure needs an l_dp range: --xlim A:B (in m)")
+        return figure_enlargement(path, xlim, groups, all_peaks=all_peaks, fig=fig)
+    return figure_frequency(path, groups, all_peaks=all_peaks, xlim=xlim, rpm_axis=rpm_axis,
+                            fig=fig)
