@@ -276,10 +276,33 @@ def _extrema(obs, s, tw):
 
 
 @njit(cache=True)
+def _slope_extremum(obs, i_max, t0, h, t_transient, a, da, b, db):
+    """Fold an interior extremum of one component over the step [t0, t0 + h] into obs.
+
+    Called with the component's values a, b and slopes da, db at both ends. A slope sign change
+    means an interior extremum; it is located on the cubic Hermite interpolant and, if it lies in
+    the window, folded into obs[i_max] (a maximum) or obs[i_max + 1] (a minimum).
+    Returns (True, value) for a maximum inside the window (a peak), else (False, 0.0).
+    """
+    if da > 0.0 and db <= 0.0:
+        theta, v = hermite_extremum(h, a, da, b, db)
+        if t0 + theta * h >= t_transient:
+            obs[i_max] = max(obs[i_max], v)
+            return True, v
+    elif da < 0.0 and db >= 0.0:
+        theta, v = hermite_extremum(h, a, da, b, db)
+        if t0 + theta * h >= t_transient:
+            obs[i_max + 1] = min(obs[i_max + 1], v)
+    return False, 0.0
+
+
+@njit(cache=True)
 def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd):
     """Fold the accepted step [t0, t0 + h] into the observers (window t >= t_transient).
 
     s0, s1: states (x, x_dot, phi, phi_dot) at both ends; d0, d1: their time derivatives.
+    Written without loops over components: a loop here keeps numba from pruning the reference
+    counting of the eight array arguments (16 atomic operations per call, about 130 ns).
     """
     t1 = t0 + h
     if t1 < t_transient:
@@ -297,26 +320,19 @@ def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peak
     if obs[O_WINDOW] == 0.0 and t0 >= t_transient:
         _extrema(obs, s0, tw0)
     _extrema(obs, s1, tw1)
-    # interior extrema from a slope sign change, refined on the cubic Hermite interpolant
-    for comp in (0, 1, 3):
-        i_max = O_X_MAX if comp == 0 else (O_XD_MAX if comp == 1 else O_PD_MAX)
-        i_min = i_max + 1
-        if d0[comp] > 0.0 and d1[comp] <= 0.0:
-            theta, v = hermite_extremum(h, s0[comp], d0[comp], s1[comp], d1[comp])
-            if t0 + theta * h >= t_transient:
-                obs[i_max] = max(obs[i_max], v)
-                if comp == 0:
-                    _push_peak(peaks_x, int(obs[O_N_PEAKS_X]), v)
-                    obs[O_N_PEAKS_X] += 1.0
-                    obs[O_X_PEAK_MAX] = max(obs[O_X_PEAK_MAX], v)
-                elif comp == 3:
-                    _push_peak(peaks_pd, int(obs[O_N_PEAKS_PD]), v)
-                    obs[O_N_PEAKS_PD] += 1.0
-                    obs[O_PD_PEAK_MAX] = max(obs[O_PD_PEAK_MAX], v)
-        elif d0[comp] < 0.0 and d1[comp] >= 0.0:
-            theta, v = hermite_extremum(h, s0[comp], d0[comp], s1[comp], d1[comp])
-            if t0 + theta * h >= t_transient:
-                obs[i_min] = min(obs[i_min], v)
+    # interior extrema of x, x_dot and phi_dot from a slope sign change (Hermite-refined);
+    # maxima of x and phi_dot are also peaks
+    peak, v = _slope_extremum(obs, O_X_MAX, t0, h, t_transient, s0[0], d0[0], s1[0], d1[0])
+    if peak:
+        _push_peak(peaks_x, int(obs[O_N_PEAKS_X]), v)
+        obs[O_N_PEAKS_X] += 1.0
+        obs[O_X_PEAK_MAX] = max(obs[O_X_PEAK_MAX], v)
+    _slope_extremum(obs, O_XD_MAX, t0, h, t_transient, s0[1], d0[1], s1[1], d1[1])
+    peak, v = _slope_extremum(obs, O_PD_MAX, t0, h, t_transient, s0[3], d0[3], s1[3], d1[3])
+    if peak:
+        _push_peak(peaks_pd, int(obs[O_N_PEAKS_PD]), v)
+        obs[O_N_PEAKS_PD] += 1.0
+        obs[O_PD_PEAK_MAX] = max(obs[O_PD_PEAK_MAX], v)
     # time integrals over the part of the step inside the window (trapezoidal indicators)
     stuck1 = 1.0 if abs(s1[3]) < stick_thr else 0.0
     loose1 = 1.0 if g1 < -eta else 0.0
@@ -438,7 +454,8 @@ def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, 
         n_acc += 1
         obs[O_H_MIN] = min(obs[O_H_MIN], h)
         obs[O_H_MAX] = max(obs[O_H_MAX], h)
-        observe(t, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd)
+        if t + h >= t_transient:   # the test observe starts with, done here to spare the call
+            observe(t, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd)
         if k_sample < samples.shape[0]:
             k_sample = _sample(t, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k_sample)
         t = t_new

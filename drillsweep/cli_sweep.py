@@ -41,6 +41,16 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
                       help="continue an interrupted run of the same spec in --out")
     mode.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--quiet", action="store_true", help="no progress bar; one summary line")
+    p.add_argument("--backend", choices=("local", "dask"), default="local",
+                   help="where points run: local processes (default) or a dask.distributed "
+                        "cluster (needs pip install 'drillsweep[dask]')")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="dask scheduler address (default $DRILLSWEEP_SCHEDULER; without either, "
+                        "a LocalCluster of --jobs workers)")
+    p.add_argument("--shard", default=None, metavar="I/N",
+                   help="compute only share I of N into FILE.shard-I-of-N.h5 (followed lines "
+                        "whole, restarted points spread evenly); default from "
+                        "SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT when set")
 
 
 def _add_sweep_common(p: argparse.ArgumentParser, scenario: str, speed: bool) -> None:
@@ -120,6 +130,15 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="where relative 'out' paths of the specs go (results)")
     _add_run_options(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("merge", help="combine the shard files of one sweep",
+                       description="Merge SHARD.h5 files written with --shard I/N into one file "
+                                   "whose data equal an unsharded run's. Refuses shards of "
+                                   "different specs and missing, overlapping or unfinished shards.")
+    p.add_argument("shards", nargs="+", metavar="SHARD.h5")
+    p.add_argument("--out", required=True, metavar="ALL.h5", help="merged results file")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.set_defaults(func=cmd_merge)
 
     p = sub.add_parser("info", help="summarise a results file",
                        description="Summarise a drillsweep results file: sweeps, sizes, flags, "
@@ -201,8 +220,17 @@ def default_out(args: argparse.Namespace, spec) -> str:
 
 
 def sweep_job(args: argparse.Namespace, sweep: str) -> Job:
+    from .cluster import shard_from_text, shard_path
+
     spec = resolve_sweep(args, sweep)
+    args.shard_share = shard_from_text(args.shard)
+    if args.backend == "dask":
+        from .cluster import _need_dask
+
+        _need_dask()
     out = args.out or default_out(args, spec)
+    if args.shard_share is not None:
+        out = shard_path(out, args.shard_share)
     _check_out(out, args)
     lines = ", ".join(f"{ln.name} ({len(ln.values)})" for ln in spec.lines)
     return Job(sweep, out, f"{sweep} sweep: {lines}", spec.n_points, spec.settings.t_end,
@@ -266,10 +294,10 @@ def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
     return root, groups
 
 
-def execute_sweep(spec, out: str, args: argparse.Namespace, lines: set[str] | None = None) -> int:
+def execute_sweep(spec, out: str, args: argparse.Namespace) -> int:
     from .provenance import canonical_json, command_line, now_utc, spec_hash
     from .store import SweepFile
-    from .sweep import default_jobs, run_sweep
+    from .sweep import LocalBackend, default_jobs, run_sweep
 
     spec_dict = spec.to_dict()
     if args.resume:
@@ -278,12 +306,21 @@ def execute_sweep(spec, out: str, args: argparse.Namespace, lines: set[str] | No
         if args.overwrite:
             Path(out).unlink(missing_ok=True)
         root, groups = sweep_attributes(spec)
+        if args.shard_share is not None:
+            root["shard_index"], root["shard_count"] = args.shard_share
         writer = SweepFile.create(out, spec, root, groups, spec.settings.max_peaks)
+    n_jobs = args.jobs or default_jobs()
+    if args.backend == "dask":
+        from .cluster import DaskBackend
+
+        backend = DaskBackend(args.scheduler, n_jobs)
+    else:
+        backend = LocalBackend(n_jobs)
     with writer:
         writer.append_history(f"{now_utc()} {command_line()}")
         try:
-            outcome = run_sweep(spec, writer, n_jobs=args.jobs or default_jobs(), quiet=args.quiet,
-                                lines=lines, label=Path(out).name)
+            outcome = run_sweep(spec, writer, backend=backend, quiet=args.quiet,
+                                shard=args.shard_share, label=Path(out).name)
         except KeyboardInterrupt:
             writer.append_history(f"{now_utc()} interrupted")
             print(f"error: interrupted; finished points are in {out}; continue with --resume",
@@ -426,6 +463,7 @@ def load_specs(path: str, out_dir: str, seen: tuple[str, ...] = ()) -> list[tupl
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .cli import build_parser
+    from .cluster import shard_from_text
 
     specs = load_specs(args.spec, args.out_dir)
     parser = build_parser()
@@ -437,6 +475,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         if argv[0] in ("length", "frequency"):
             run_flags += ["--quiet"] if args.quiet else []
             run_flags += ["--jobs", str(args.jobs)] if args.jobs else []
+            run_flags += ["--backend", args.backend]
+            run_flags += ["--scheduler", args.scheduler] if args.scheduler else []
+            run_flags += ["--shard", args.shard] if args.shard else []
         try:
             sub_args = parser.parse_args(argv + run_flags)
         except InputError as exc:
@@ -454,7 +495,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.dry_run:
         return _dry_run(jobs)
     worst = EXIT_OK
+    share = shard_from_text(args.shard)
     for source, job, sub_args in jobs:
+        if share is not None and share[0] != 0 and job.kind in ("simulate", "attractors"):
+            continue                         # single runs belong to shard 0 of an array job
         if getattr(sub_args, "skip", False):
             print(f"run {source}: {job.out} is complete; skipped (--resume)", file=sys.stderr)
             continue
@@ -502,6 +546,15 @@ def _dry_run(jobs: list[tuple[str, Job, argparse.Namespace]]) -> int:
         print(f"    -> {job.out}: {job.n_points} points x {job.t_end:g} s simulated, "
               f"estimated {est:.0f} s wall on {n_jobs} worker(s)")
     print(f"total: {total_points} points, estimated {total_seconds / 60:.1f} min wall")
+    return EXIT_OK
+
+
+def cmd_merge(args: argparse.Namespace) -> int:
+    from .store import merge_shards
+
+    summary = merge_shards(args.shards, args.out, overwrite=args.overwrite)
+    print(f"wrote {args.out}: {summary['points']} points from {summary['shards']} shards",
+          file=sys.stderr)
     return EXIT_OK
 
 

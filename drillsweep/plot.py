@@ -484,6 +484,21 @@ def plot_sweep_line(ax, line: SweepLine, quantity: str = "x", *, all_peaks: bool
     return out
 
 
+def _reference_line(ax, value: float, orientation: str, gid: str):
+    """A full-width (or full-height) dotted line at ``value`` that does not change the limits."""
+    from matplotlib.lines import Line2D
+    from matplotlib.transforms import blended_transform_factory
+
+    if orientation == "vertical":
+        line = Line2D([value, value], [0.0, 1.0], gid=gid, **SURFACE_STYLE,
+                      transform=blended_transform_factory(ax.transData, ax.transAxes))
+    else:
+        line = Line2D([0.0, 1.0], [value, value], gid=gid, **SURFACE_STYLE,
+                      transform=blended_transform_factory(ax.transAxes, ax.transData))
+    ax.add_artist(line)  # add_artist leaves dataLim alone; it clips to the Axes patch
+    return line
+
+
 def plot_phase_portrait(ax, traj: TrajectoryData, plane: str = "axial", *,
                         tlim: tuple[float, float] | None = None, surface: bool = True,
                         **line_kw) -> dict:
@@ -506,9 +521,9 @@ def plot_phase_portrait(ax, traj: TrajectoryData, plane: str = "axial", *,
         ax.set_xlabel(r"axial displacement $x$ [mm]")
         ax.set_ylabel(r"axial velocity $\dot x$ [mm/s]")
         if surface and traj.s_0:
-            for sign in (-1.0, 1.0):
-                out["surface"].append(ax.axvline(sign * traj.s_0 * MM_PER_M, gid="surface",
-                                                 **SURFACE_STYLE))
+            # drawn where the orbit reaches them, without widening the view to them
+            out["surface"] = [_reference_line(ax, sign * traj.s_0 * MM_PER_M, "vertical",
+                                              "surface") for sign in (-1.0, 1.0)]
     else:
         (out["orbit"],) = ax.plot(traj.twist[m], traj.phi_dot[m], **kw)
         ax.set_xlabel(r"twist $\phi_{mr}-\phi$ [rad]")
@@ -557,8 +572,14 @@ def plot_time_history(ax, traj: TrajectoryData, variable: str, *,
         ax.legend(loc="upper left", fontsize="small", frameon=False)
     if surface:
         if variable == "x" and traj.s_0:
-            drawn += [ax.axhline(sign * traj.s_0 * MM_PER_M, gid="surface", **SURFACE_STYLE)
-                      for sign in (-1.0, 1.0)]
+            from matplotlib.transforms import blended_transform_factory
+
+            where = blended_transform_factory(ax.transAxes, ax.transData)
+            for sign, name in ((1.0, "$+s_0$"), (-1.0, "$-s_0$")):
+                drawn.append(ax.axhline(sign * traj.s_0 * MM_PER_M, gid="surface",
+                                        **SURFACE_STYLE))
+                ax.text(1.005, sign * traj.s_0 * MM_PER_M, name, transform=where, ha="left",
+                        va="center", fontsize="x-small", color=SURFACE_STYLE["color"])
         elif variable in ("gap", "phi_dot"):
             drawn.append(ax.axhline(0.0, gid="surface" if variable == "gap" else "stick_line",
                                     **SURFACE_STYLE))
@@ -588,7 +609,7 @@ def _add_footer(fig, parts: Sequence[str], width: int = 150) -> None:
     engine = fig.get_layout_engine()
     if engine is not None and hasattr(engine, "set"):
         try:
-            engine.set(rect=(0.0, frac, 1.0, 1.0 - 0.0))
+            engine.set(rect=(0.0, frac, 1.0, 1.0 - frac))
         except TypeError:  # a layout engine without rect
             pass
     fig.text(0.01, 0.04 / height_in, text, ha="left", va="bottom", fontsize=7, color="0.35",

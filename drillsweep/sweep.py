@@ -302,89 +302,114 @@ def _term_handler(signum, frame):  # noqa: ARG001
     raise KeyboardInterrupt
 
 
-def _parallel_map(n_jobs: int) -> Callable[[list[tuple]], Iterator[tuple]]:
-    """A function running a wave of (key, args) tasks in parallel, yielding (key, record)."""
-    from joblib import Parallel, delayed
+class LocalBackend:
+    """Worker processes on this machine (joblib's loky). ``n_jobs == 1`` runs in-process."""
 
-    parallel = Parallel(n_jobs=n_jobs, return_as="generator_unordered")
+    name = "loky"
 
-    def run(wave: list[tuple]) -> Iterator[tuple]:
-        if n_jobs == 1 or len(wave) == 1:
+    def __init__(self, n_jobs: int):
+        self.n_jobs = n_jobs
+        self.slots = n_jobs
+
+    def __enter__(self) -> LocalBackend:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        pass
+
+    def map(self, wave: list[tuple]) -> Iterator[tuple]:
+        """Run a wave of (key, args) tasks, yielding (key, record) as each finishes."""
+        if self.n_jobs == 1 or len(wave) == 1:
             for key, args in wave:
                 yield key, run_point(*args)
             return
-        yield from parallel(delayed(_keyed)(key, args) for key, args in wave)
+        from joblib import Parallel, delayed
 
-    return run
+        parallel = Parallel(n_jobs=self.n_jobs, return_as="generator_unordered")
+        yield from parallel(delayed(_keyed)(key, args) for key, args in wave)
 
 
 def _keyed(key, args):
     return key, run_point(*args)
 
 
-def run_sweep(spec: SweepSpec, writer, n_jobs: int = 1, quiet: bool = False,
-              lines: set[str] | None = None, label: str = "sweep") -> SweepOutcome:
+def _shard_filter(items: list, shard: tuple[int, int] | None) -> list:
+    """The deterministic share ``I/N`` of a list: items I, I+N, I+2N, ..."""
+    if shard is None:
+        return items
+    index, count = shard
+    return items[index::count]
+
+
+def run_sweep(spec: SweepSpec, writer, backend=None, quiet: bool = False,
+              shard: tuple[int, int] | None = None, label: str = "sweep") -> SweepOutcome:
     """Compute every point of ``spec`` not yet done in ``writer`` (a :class:`store.SweepFile`).
 
-    ``lines`` restricts the work to some lines (shards). The writer is told about each finished
-    point at once; on SIGTERM/SIGINT the loop stops and what was written stays (resume later).
+    ``backend``: where points run (:class:`LocalBackend` by default, or
+    :class:`drillsweep.cluster.DaskBackend`). ``shard = (I, N)`` computes the I-th of N shares:
+    followed chains whole (chain c goes to share c mod N), restarted points spread evenly (the j-th
+    restarted point to share j mod N). The writer is told about each finished point at once; on
+    SIGTERM/SIGINT the loop stops and what was written stays (continue with --resume).
     """
     from .simulate import warm_up
 
-    names = {ln.name for ln in spec.lines} if lines is None else set(lines)
-    done = {ln.name: writer.done(ln.name) for ln in spec.lines if ln.name in names}
-    restarted = [(ln, k) for ln in spec.lines if ln.name in names and ln.ic == RESTARTED
-                 for k in range(len(ln.values)) if not done[ln.name][k]]
-    chains = _chains(spec, names)
+    backend = backend or LocalBackend(1)
+    done = {ln.name: writer.done(ln.name) for ln in spec.lines}
+    restarted_all = [(ln, k) for ln in spec.lines if ln.ic == RESTARTED
+                     for k in range(len(ln.values))]
+    chains = _shard_filter(_chains(spec, {ln.name for ln in spec.lines}), shard)
+    mine = _shard_filter(restarted_all, shard)
+    restarted = [(ln, k) for ln, k in mine if not done[ln.name][k]]
     for ch in chains:
         pts = ch.points()
         ch.pos = 0
         while ch.pos < len(pts) and done[pts[ch.pos][0]][pts[ch.pos][1]]:
             ch.pos += 1
         ch.state, ch.phi_mr0 = _chain_seed(spec, writer, ch, pts)
-    total = sum(len(spec.line(n).values) for n in names)
-    already = sum(int(np.count_nonzero(d)) for d in done.values())
+    total = len(mine) + sum(len(ch.points()) for ch in chains)
+    already = (len(mine) - len(restarted)) + sum(ch.pos for ch in chains)
     progress = Progress(total, already, quiet, label)
     warm_up()                     # compile or load the numba cache here, before workers start
-    run_wave = _parallel_map(n_jobs)
     old_term = signal.signal(signal.SIGTERM, _term_handler) if _main_thread() else None
     start = time.monotonic()
     computed = 0
     try:
-        while True:
-            wave: list[tuple] = []
-            for ci, ch in enumerate(chains):
-                pts = ch.points()
-                if ch.pos < len(pts):
-                    name, k = pts[ch.pos]
-                    ln = spec.line(name)
-                    wave.append((("chain", ci, name, k),
-                                 (spec.point_params(ln, k), spec.settings, ch.state, ch.phi_mr0)))
-            slots = max(n_jobs, len(wave))
-            slots = -(-slots // n_jobs) * n_jobs
-            while restarted and len(wave) < slots:
-                ln, k = restarted.pop(0)
-                wave.append((("restarted", -1, ln.name, k),
-                             (spec.point_params(ln, k), spec.settings,
-                              np.array(spec.initial_state), 0.0)))
-            if not wave:
-                break
-            for key, rec in run_wave(wave):
-                kind, ci, name, k = key
-                writer.write_point(name, k, rec)
-                computed += 1
-                progress.update()
-                if kind == "chain":
-                    ch = chains[ci]
-                    ch.pos += 1
-                    if rec["status"] == 0:
-                        ch.state, ch.phi_mr0 = handover(rec["final_state"], rec["phi_mr_end"])
-                    # a failed point hands on the last good state (its own may be NaN)
+        with backend:
+            while True:
+                wave: list[tuple] = []
+                for ci, ch in enumerate(chains):
+                    pts = ch.points()
+                    if ch.pos < len(pts):
+                        name, k = pts[ch.pos]
+                        ln = spec.line(name)
+                        wave.append((("chain", ci, name, k), (spec.point_params(ln, k),
+                                                              spec.settings, ch.state, ch.phi_mr0)))
+                # beside ready chain points, fill the free workers; without chains, stream all
+                n_slots = backend.slots
+                fill = (-(-max(n_slots, len(wave)) // n_slots) * n_slots if wave
+                        else len(restarted))
+                while restarted and len(wave) < fill:
+                    ln, k = restarted.pop(0)
+                    wave.append((("restarted", -1, ln.name, k),
+                                 (spec.point_params(ln, k), spec.settings,
+                                  np.array(spec.initial_state), 0.0)))
+                if not wave:
+                    break
+                for key, rec in backend.map(wave):
+                    kind, ci, name, k = key
+                    writer.write_point(name, k, rec)
+                    computed += 1
+                    progress.update()
+                    if kind == "chain":
+                        ch = chains[ci]
+                        ch.pos += 1
+                        if rec["status"] == 0:   # a failed point hands on the last good state
+                            ch.state, ch.phi_mr0 = handover(rec["final_state"], rec["phi_mr_end"])
     finally:
         progress.close()
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
-    failed = writer.failed([ln.name for ln in spec.lines if ln.name in names])
+    failed = writer.failed([ln.name for ln in spec.lines])
     print(progress.line(), file=sys.stderr, flush=True)     # the summary, also with --quiet
     return SweepOutcome(writer.path, total, computed, failed, time.monotonic() - start)
 

@@ -1,0 +1,168 @@
+"""Sweep benchmarks: parallel speed-up, peak memory, wall time of the main job and of an estimate.
+
+    python benchmarks/bench_sweep.py [--quick]
+
+Writes the ``## Sweep`` section of benchmarks/RESULTS.md (other sections are kept). Measures:
+
+1. a restarted length sweep of >= 64 points with ``--jobs 1`` and ``--jobs 2`` (wall time of the
+   whole command, and the speed-up; target >= 1.8x on 2 cores);
+2. peak resident memory (parent + workers, from ``/usr/bin/time``-style rusage of the children) of a
+   1000-point sweep (target <= 300 MB);
+3. wall time of the README's main job, ``python -m drillsweep length --wob 5000``;
+4. ``run sweeps/paper.toml --dry-run``'s estimate for one figure against a real run of it.
+
+Every number comes from running the real command line in a subprocess, as a user would.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import re
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "benchmarks" / "RESULTS.md"
+PY = sys.executable
+
+
+def run(args: list[str], cwd: str) -> tuple[float, float]:
+    """Wall time [s] and peak RSS [MB] of the largest process (parent or a worker)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    start = time.perf_counter()
+    proc = subprocess.run([PY, "-m", "drillsweep", *args], cwd=cwd, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"failed: drillsweep {' '.join(args)}\n{proc.stderr}")
+    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return wall, max(before, after) / 1024.0
+
+
+def peak_rss_tree(args: list[str], cwd: str) -> tuple[float, float, float]:
+    """Wall time, peak RSS of the parent, and peak of the summed RSS of parent + workers [MB]."""
+    start = time.perf_counter()
+    proc = subprocess.Popen([PY, "-m", "drillsweep", *args], cwd=cwd,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    peak_total = peak_parent = 0.0
+    while proc.poll() is None:
+        total = 0.0
+        for pid in [proc.pid, *_descendants(proc.pid)]:
+            rss = _rss_mb(pid)
+            total += rss
+            if pid == proc.pid:
+                peak_parent = max(peak_parent, rss)
+        peak_total = max(peak_total, total)
+        time.sleep(0.05)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"failed: drillsweep {' '.join(args)}\n{proc.stderr.read()}")
+    return wall, peak_parent, peak_total
+
+
+def _descendants(pid: int) -> list[int]:
+    out = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+            except OSError:
+                continue
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+            if ppid == pid:
+                out.append(int(d.name))
+                out += _descendants(int(d.name))
+    return out
+
+
+def _rss_mb(pid: int) -> float:
+    try:
+        for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return 0.0
+
+
+def machine() -> str:
+    cpu = "unknown"
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
+                   if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    import numba
+
+    from drillsweep import __version__
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"numba {numba.__version__}, drillsweep {__version__}, {time.strftime('%Y-%m-%d')}")
+
+
+def write_section(text: str) -> None:
+    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
+    pattern = re.compile(r"^## Sweep\n.*?(?=^## |\Z)", re.S | re.M)
+    section = "## Sweep\n\n" + text.strip() + "\n\n"
+    new = pattern.sub(section, old) if pattern.search(old) else old.rstrip() + "\n\n" + section
+    RESULTS.write_text(new)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="smaller sweeps (for a smoke test)")
+    opts = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        run(["simulate", "--scenario", "normal", "--t-end", "1", "--transient", "0"], tmp)  # cache
+        # 1. speed-up
+        n64 = "100:1360:20"                       # 64 points
+        span = ["--t-end", "300" if opts.quick else "1500", "--transient",
+                "250" if opts.quick else "1400"]
+        common = ["length", "--wob", "5000", "--ldp", n64, "--ic", "restarted", *span, "--quiet"]
+        w1, _ = run([*common, "--jobs", "1", "--out", "j1.h5"], tmp)
+        w2, _ = run([*common, "--jobs", "2", "--out", "j2.h5"], tmp)
+        rows.append(f"| restarted length sweep, 64 points, {span[1]} s each, `--jobs 1` | "
+                    f"{w1:.1f} s | |")
+        rows.append(f"| same, `--jobs 2` | {w2:.1f} s | speed-up **{w1 / w2:.2f}×** "
+                    "(target ≥ 1.8×) |")
+        # 2. memory of a 1000-point sweep
+        n1000 = "100:20080:20" if not opts.quick else "100:2080:20"
+        npts = 1000 if not opts.quick else 100
+        mem_span = ["--t-end", "60", "--transient", "50"]
+        wall, parent, total = peak_rss_tree(["length", "--wob", "5000", "--ldp", n1000, "--ic",
+                                             "both", *mem_span, "--quiet", "--out", "m.h5"], tmp)
+        rows.append(f"| {2 * npts}-point length sweep (restarted + followed, 60 s each), peak RSS "
+                    f"| parent {parent:.0f} MB, parent + workers {total:.0f} MB | "
+                    "target ≤ 300 MB |")
+        # 3. the main job
+        if not opts.quick:
+            wall, _ = run(["length", "--wob", "5000", "--quiet", "--out", "main.h5"], tmp)
+            rows.append(f"| README main job `length --wob 5000` (992 points × 1500 s) | "
+                        f"{wall:.0f} s | |")
+        # 4. dry-run estimate vs a real run of one figure
+        spec = ROOT / "sweeps" / ("fig10.toml" if not opts.quick else "fig08.toml")
+        est = subprocess.run([PY, "-m", "drillsweep", "run", str(ROOT / "sweeps" / "paper.toml"),
+                              "--dry-run"], cwd=tmp, capture_output=True, text=True).stdout
+        m = re.search(rf"{spec.name}.*?\n.*?estimated (\d+) s", est)
+        wall, _ = run(["run", str(spec), "--out-dir", "res", "--quiet"], tmp)
+        m_total = re.search(r"total: (\d+) points, estimated ([\d.]+) min", est)
+        rows.append(f"| `run sweeps/paper.toml --dry-run`: estimate for {spec.name} | "
+                    f"{m.group(1) if m else '?'} s | real run {wall:.0f} s |")
+        if m_total:
+            rows.append(f"| `run sweeps/paper.toml --dry-run`: estimate for everything | "
+                        f"{m_total.group(2)} min ({m_total.group(1)} points) | |")
+    table = "| measurement | result | note |\n|---|---|---|\n" + "\n".join(rows)
+    text = (f"Machine: {machine()}.\nCommand: `python benchmarks/bench_sweep.py"
+            f"{' --quick' if opts.quick else ''}`. Wall times are of the whole command line "
+            "(start-up, cache load, file writing included).\n\n" + table)
+    write_section(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
