@@ -28,15 +28,15 @@ def parse_range(text: str) -> tuple[float, float]:
     """``"A:B"`` -> (A, B) with A < B, both finite; else an InputError."""
     a, sep, b = str(text).partition(":")
     if not sep:
-        raise InputError(f"--xlim takes A:B (two numbers separated by ':'), got {text!r}")
+        raise InputError(f"expected A:B (two numbers separated by ':'), got {text!r}")
     try:
         lo, hi = float(a), float(b)
     except ValueError:
-        raise InputError(f"--xlim takes A:B (two numbers separated by ':'), got {text!r}") from None
+        raise InputError(f"expected A:B (two numbers separated by ':'), got {text!r}") from None
     if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise InputError(f"--xlim bounds must be finite, got {text!r}")
+        raise InputError(f"the bounds must be finite, got {text!r}")
     if not lo < hi:
-        raise InputError(f"--xlim needs A < B, got {text!r}")
+        raise InputError(f"expected A < B, got {text!r}")
     return lo, hi
 
 

@@ -43,10 +43,9 @@ from __future__ import annotations
 import json
 import math
 import os
-import textwrap
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -430,14 +429,14 @@ def plot_regime_markers(ax, stick_slip: Iterable[float] = (), bit_bounce: Iterab
     """
     transform, y = _strip_transform(ax, side)
     styles = {
-        "stick_slip": dict(marker="o", markersize=6.5, markerfacecolor="none",
-                           markeredgecolor=STICK_COLOR, markeredgewidth=1.1, label="stick-slip",
-                           zorder=6),
-        "bit_bounce": dict(marker="o", markersize=2.6, markerfacecolor=BOUNCE_COLOR,
-                           markeredgecolor=BOUNCE_COLOR, markeredgewidth=0.0, label="bit-bounce",
-                           zorder=7),
-        "failed": dict(marker="x", markersize=4.0, color=FAILED_COLOR, markeredgewidth=1.0,
-                       label="failed point", zorder=8),
+        "stick_slip": {"marker": "o", "markersize": 6.5, "markerfacecolor": "none",
+                       "markeredgecolor": STICK_COLOR, "markeredgewidth": 1.1,
+                       "label": "stick-slip", "zorder": 6},
+        "bit_bounce": {"marker": "o", "markersize": 3.4, "markerfacecolor": BOUNCE_COLOR,
+                       "markeredgecolor": BOUNCE_COLOR, "markeredgewidth": 0.0,
+                       "label": "bit-bounce", "zorder": 7},
+        "failed": {"marker": "x", "markersize": 4.0, "color": FAILED_COLOR,
+                   "markeredgewidth": 1.0, "label": "failed point", "zorder": 8},
     }
     out = {}
     for name, xs in (("stick_slip", stick_slip), ("bit_bounce", bit_bounce), ("failed", failed)):
@@ -542,8 +541,9 @@ TIME_VARIABLES = {
     "x_dot": (("x_dot",), MM_PER_M, r"axial velocity $\dot x$ [mm/s]"),
     "gap": (("gap",), MM_PER_M, r"penetration $x - s_0\sin(n_b\phi)$ [mm]"),
 }
-_TIME_STYLE = {"phi": dict(color="black", linestyle="-", label=r"bit $\phi$"),
-               "phi_mr": dict(color="tab:red", linestyle="--", label=r"rotary table $\phi_{mr}$")}
+_TIME_STYLE = {"phi": {"color": "black", "linestyle": "-", "label": r"bit $\phi$"},
+               "phi_mr": {"color": "tab:red", "linestyle": "--",
+                          "label": r"rotary table $\phi_{mr}$"}}
 
 
 def plot_time_history(ax, traj: TrajectoryData, variable: str, *,
@@ -569,17 +569,21 @@ def plot_time_history(ax, traj: TrajectoryData, variable: str, *,
         (ln,) = ax.plot(traj.t[m], getattr(traj, col)[m] * factor, **kw)
         drawn.append(ln)
     if len(columns) > 1:
-        ax.legend(loc="upper left", fontsize="small", frameon=False)
+        ax.legend(loc="lower right", fontsize="small", frameon=False)
     if surface:
         if variable == "x" and traj.s_0:
             from matplotlib.transforms import blended_transform_factory
 
             where = blended_transform_factory(ax.transAxes, ax.transData)
-            for sign, name in ((1.0, "$+s_0$"), (-1.0, "$-s_0$")):
-                drawn.append(ax.axhline(sign * traj.s_0 * MM_PER_M, gid="surface",
-                                        **SURFACE_STYLE))
-                ax.text(1.005, sign * traj.s_0 * MM_PER_M, name, transform=where, ha="left",
-                        va="center", fontsize="x-small", color=SURFACE_STYLE["color"])
+            s0 = traj.s_0 * MM_PER_M
+            span = float(np.ptp(traj.x[m])) * MM_PER_M if m.any() else 0.0
+            # one '±s_0' label where the two lines sit too close for two
+            names = [(1.0, "$+s_0$"), (-1.0, "$-s_0$")] if span < 15 * s0 else [(0.0, r"$\pm s_0$")]
+            for sign in (1.0, -1.0):
+                drawn.append(ax.axhline(sign * s0, gid="surface", **SURFACE_STYLE))
+            for sign, name in names:
+                ax.text(1.005, sign * s0, name, transform=where, ha="left", va="center",
+                        fontsize="x-small", color=SURFACE_STYLE["color"])
         elif variable in ("gap", "phi_dot"):
             drawn.append(ax.axhline(0.0, gid="surface" if variable == "gap" else "stick_line",
                                     **SURFACE_STYLE))
@@ -600,20 +604,26 @@ def _new_figure(fig, size: tuple[float, float]):
     return Figure(figsize=size, layout="constrained")
 
 
-def _add_footer(fig, parts: Sequence[str], width: int = 150) -> None:
-    """A small grey caption at the bottom of the figure, with room kept for it by the layout."""
-    text = "\n".join(textwrap.wrap(" · ".join(p for p in parts if p), width=width))
-    n_lines = text.count("\n") + 1
-    height_in = fig.get_size_inches()[1]
-    frac = min(0.25, (0.17 * n_lines + 0.12) / height_in)
-    engine = fig.get_layout_engine()
-    if engine is not None and hasattr(engine, "set"):
-        try:
-            engine.set(rect=(0.0, frac, 1.0, 1.0 - frac))
-        except TypeError:  # a layout engine without rect
-            pass
-    fig.text(0.01, 0.04 / height_in, text, ha="left", va="bottom", fontsize=7, color="0.35",
-             gid="footer")
+def _wrap_parts(parts: Sequence[str], width: int) -> str:
+    """Join the parts with ' · ', breaking lines only between parts."""
+    lines: list[str] = []
+    for part in (p for p in parts if p):
+        if lines and len(lines[-1]) + 3 + len(part) <= width:
+            lines[-1] += " · " + part
+        else:
+            lines.append(part)
+    return "\n".join(lines)
+
+
+def _add_footer(fig, parts: Sequence[str], width: int = 165):
+    """A small grey caption at the bottom left; the layout engine keeps room for it.
+
+    It is the figure's ``supxlabel`` (no figure here uses a shared x label), so constrained
+    layout places it below everything else.
+    """
+    chars = int(width * fig.get_size_inches()[0] / 10.0)
+    return fig.supxlabel(_wrap_parts(parts, chars), x=0.01, ha="left", fontsize=7,
+                         color="0.35", gid="footer")
 
 
 def _window_text(attrs: Mapping[str, object]) -> str:
@@ -631,9 +641,15 @@ def _tolerance_text(attrs: Mapping[str, object]) -> str:
     return f"rtol {float(attrs['rtol']):g}, atol {float(attrs.get('atol', math.nan)):g}"
 
 
+def _short(source: str) -> str:
+    """'dir/run.h5' -> 'run.h5'; 'dir/att.h5:/ic1' -> 'att.h5:/ic1' (captions stay short)."""
+    path, sep, group = str(source).partition(":/")
+    return Path(path).name + (f":/{group}" if sep else "")
+
+
 def trajectory_footer(traj: TrajectoryData) -> list[str]:
     a = traj.attrs
-    return [traj.source, f"scenario {a.get('scenario', '?')}", f"materials {a.get('materials', '?')}",
+    return [_short(traj.source), f"scenario {a.get('scenario', '?')}", f"materials {a.get('materials', '?')}",
             _window_text(a), describe_state(traj.initial_state), _tolerance_text(a)]
 
 
@@ -645,7 +661,7 @@ def sweep_footer(sweep: SweepData, lines: Sequence[SweepLine]) -> list[str]:
     counts = f"{n_ok} of {n_all} points drawn"
     if n_failed:
         counts += f", {n_failed} failed (red x)"
-    return [sweep.path, f"{a.get('sweep', '?')} sweep", f"materials {a.get('materials', '?')}",
+    return [_short(sweep.path), f"{a.get('sweep', '?')} sweep", f"materials {a.get('materials', '?')}",
             _window_text(a), _tolerance_text(a), counts]
 
 
@@ -679,7 +695,7 @@ def _marker_legend_handles(failed: bool) -> list:
     handles = [
         Line2D([], [], linestyle="none", marker="o", markersize=6.5, markerfacecolor="none",
                markeredgecolor=STICK_COLOR, markeredgewidth=1.1, label="stick-slip"),
-        Line2D([], [], linestyle="none", marker="o", markersize=3, markerfacecolor=BOUNCE_COLOR,
+        Line2D([], [], linestyle="none", marker="o", markersize=3.4, markerfacecolor=BOUNCE_COLOR,
                markeredgewidth=0.0, label="bit-bounce"),
     ]
     if failed:
@@ -688,9 +704,20 @@ def _marker_legend_handles(failed: bool) -> list:
     return handles
 
 
+def _title_legend(fig, title: str, handles: list, ncols: int = 3):
+    """The figure title with the marker key under it, in one block above the panels.
+
+    (A suptitle and an 'outside' figure legend would share the top margin side by side.)
+    """
+    leg = fig.legend(handles=handles, loc="outside upper center", ncols=ncols, frameon=False,
+                     fontsize="small", title=title, title_fontsize="large")
+    leg.set_gid("title_legend")
+    return leg
+
+
 def _floor_at_zero(ax) -> None:
     """Amplitude axes start at 0 when everything drawn is non-negative (markers sit there)."""
-    lo, hi = ax.get_ylim()
+    hi = ax.get_ylim()[1]
     ys = [np.asarray(ln.get_ydata(), float) for ln in ax.get_lines()
           if ln.get_gid() in ("highest_peak", "peaks")]
     ys = np.concatenate(ys) if ys else np.array([])
@@ -789,9 +816,8 @@ def figure_length(source, groups: Sequence[str] | None = None, *, all_peaks: boo
             _floor_at_zero(ax)
     for ax in axes[-1]:
         ax.set_xlabel(COORD_LABEL["l_dp"])
-    fig.suptitle(f"Drill-pipe length sweep, {_wob_text(lines[0])}")
-    fig.legend(handles=_marker_legend_handles(any(ln.failed.any() for ln in lines)),
-               loc="outside upper right", ncols=3, frameon=False, fontsize="small")
+    _title_legend(fig, f"Drill-pipe length sweep, {_wob_text(lines[0])}",
+                  _marker_legend_handles(any(ln.failed.any() for ln in lines)))
     _add_footer(fig, sweep_footer(sweep, lines))
     return fig
 
@@ -817,10 +843,9 @@ def figure_enlargement(source, xlim: tuple[float, float], groups: Sequence[str] 
         ax.set_title(f"({letter}) axial, {line.describe()}", loc="left", fontsize="medium")
         ax.set_ylabel((ALL_PEAKS_LABEL if all_peaks else PEAK_LABEL)["x"])
     axes[-1].set_xlabel(COORD_LABEL["l_dp"])
-    fig.suptitle(f"Axial amplitude peaks, $l_{{dp}}$ from {xlim[0]:g} to {xlim[1]:g} m, "
-                 f"{_wob_text(lines[0])}")
-    fig.legend(handles=_marker_legend_handles(any(ln.failed.any() for ln in lines)),
-               loc="outside upper right", ncols=3, frameon=False, fontsize="small")
+    _title_legend(fig, f"Axial amplitude peaks, $l_{{dp}}$ from {xlim[0]:g} to {xlim[1]:g} m, "
+                       f"{_wob_text(lines[0])}",
+                  _marker_legend_handles(any(ln.failed.any() for ln in lines)))
     _add_footer(fig, sweep_footer(sweep, lines))
     return fig
 
@@ -864,7 +889,7 @@ def figure_frequency(source, groups: Sequence[str] | None = None, *, all_peaks: 
                 label += f" ({ln.ic})"
             plot_sweep_line(ax, ln, "x", all_peaks=all_peaks, markers="bottom" if up else "top",
                             label=label, **style)
-        ax.set_title(f"({letter}) {_wob_text(mine[0])}", loc="left", fontsize="medium")
+        ax.set_title(f"({letter}) {_wob_text(mine[0])}", loc="left", fontsize="medium", pad=9)
         ax.set_ylabel((ALL_PEAKS_LABEL if all_peaks else PEAK_LABEL)["x"])
         if xlim:
             ax.set_xlim(*xlim)
@@ -886,9 +911,7 @@ def figure_frequency(source, groups: Sequence[str] | None = None, *, all_peaks: 
                Line2D([], [], linewidth=1.0, label="decreasing $\\omega_{mr}$ "
                       "(on the top axis)", **DOWN_STYLE)]
     handles += _marker_legend_handles(any(ln.failed.any() for ln in lines))
-    fig.suptitle("Rotary-speed sweeps: axial amplitude peaks")
-    fig.legend(handles=handles, loc="outside upper center", ncols=min(len(handles), 3),
-               frameon=False, fontsize="small")
+    _title_legend(fig, "Rotary-speed sweeps: axial amplitude peaks", handles, ncols=2)
     _add_footer(fig, sweep_footer(sweep, lines))
     return fig
 
@@ -982,7 +1005,7 @@ def figure_attractors(sources, groups: Sequence[str] | None = None, *, overlay: 
     head = _params_text(runs[0])
     fig.suptitle("Coexisting attractors" + (f" at {head}" if head else "") +
                  ("" if same else " (the runs have different parameters!)"))
-    footer = [r.source for r in runs] + [f"materials {runs[0].attrs.get('materials', '?')}",
+    footer = [_short(r.source) for r in runs] + [f"materials {runs[0].attrs.get('materials', '?')}",
                                          _window_text(runs[0].attrs)]
     _add_footer(fig, footer)
     return fig
@@ -1024,6 +1047,14 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
             figure = natural_figure(*kinds[0])
     if figure not in FIGURES:
         raise InputError(f"unknown figure {figure!r} (known: {', '.join(FIGURES)})")
+    applies = {"xlim": figure != "attractors", "all_peaks": figure in ("length", "enlargement",
+                                                                       "frequency"),
+               "overlay": figure == "attractors", "rpm_axis": figure == "frequency"}
+    given = {"xlim": xlim is not None, "all_peaks": all_peaks, "overlay": overlay,
+             "rpm_axis": rpm_axis}
+    for option, used in given.items():
+        if used and not applies[option]:
+            raise InputError(f"--{option.replace('_', '-')} does not apply to the {figure} figure")
     if figure == "attractors":
         if len(paths) == 1 and kinds[0][0] != "attractors":
             raise InputError(f"the attractors figure needs an attractors file or two or more "
