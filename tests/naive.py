@@ -82,7 +82,8 @@ def bit_force_and_torque(x, phi, phi_dot, c, continuous=False):
     """Axial force of the formation on the bit [N] and torque on bit [N·m], Eqs. 9, 13-15.
 
     continuous=False: Eq. 15 exactly as printed (its friction torque jumps at g = -eta);
-    continuous=True: the MODEL-NOTES §3 variant -k_c (g + eta)/2 ((2/3) r_h f + zeta sqrt(r_h delta_c)).
+    continuous=True: the MODEL-NOTES §3 variant
+        -k_c (g + eta)/2 ((2/3) r_h f + zeta sqrt(r_h delta_c)).
     """
     g = penetration(x, phi, c)
     f = friction(phi_dot, c)
@@ -152,7 +153,7 @@ def derive(p):
     delta_c = 2 * pi * P / p.omega_mr                                                     # Eq. 10
     return {
         "m_BHA": m_BHA, "m_ad": m_ad, "m_a": m_a, "c_a": p.c_a, "k_a": k_a, "k_c": p.k_c,
-        "F_b": p.F_b, "F_0": p.F_b * (1 + k_a / p.k_c), "x_static": p.F_b / p.k_c,           # Eqs. 1, 4-5
+        "F_b": p.F_b, "F_0": p.F_b * (1 + k_a / p.k_c), "x_static": p.F_b / p.k_c,  # Eqs. 1, 4-5
         "I_t": I_t, "c_t": c_t, "k_t": k_t, "omega_mr": p.omega_mr,
         "omega_t": math.sqrt(k_t / I_t), "omega_a": math.sqrt((k_a + p.k_c) / m_a),
         "r_h": r_h, "P": P, "delta_c": delta_c, "cut": p.zeta * math.sqrt(r_h * delta_c),
