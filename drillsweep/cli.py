@@ -272,9 +272,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing --save file")
     p.set_defaults(func=cmd_simulate)
 
-    from . import cli_sweep
+    from . import cli_plot, cli_sweep
 
     cli_sweep.add_commands(sub)
+    cli_plot.add_commands(sub)
     return parser
 
 
@@ -289,3 +290,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:          # output piped into head & co.: stop quietly
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
