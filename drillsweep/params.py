@@ -91,21 +91,38 @@ class Params:
         validate(self)
 
     def replace(self, **changes: object) -> Params:
-        """A new validated ``Params`` with ``changes``; unknown field names are refused."""
+        """A new validated ``Params`` with ``changes``; unknown field names are refused.
+
+        ``materials=NAME`` applies that material set's rho, E, G (before other changes); changing
+        rho, E or G away from the named set's values relabels the result ``custom``.
+        """
         names = field_names()
         for key in changes:
             if key not in names:
                 raise InputError(f"unknown parameter field {key!r} (known: {', '.join(sorted(names))})")
-        return dataclasses.replace(self, **changes)
+        base = self
+        if "materials" in changes:
+            name = changes.pop("materials")
+            base = base.with_materials(name) if name != CUSTOM else dataclasses.replace(
+                base, materials=CUSTOM)
+        label = base.materials
+        if label in MATERIALS and any(k in changes and changes[k] != MATERIALS[label][k]
+                                      for k in ("rho", "E", "G")):
+            label = CUSTOM
+        return dataclasses.replace(base, **changes, materials=label)
 
     def with_materials(self, name: str) -> Params:
         """The same parameters with the named material set's ρ, E, G."""
-        if name not in MATERIALS:
+        if not isinstance(name, str) or name not in MATERIALS:
             raise InputError(f"unknown material set {name!r} (known: {', '.join(MATERIALS)})")
         return dataclasses.replace(self, materials=name, **MATERIALS[name])
 
     def to_dict(self) -> dict[str, object]:
         return dataclasses.asdict(self)
+
+
+#: The label of parameters whose rho, E, G were set by hand rather than from a named set.
+CUSTOM = "custom"
 
 
 def field_names() -> frozenset[str]:
@@ -137,6 +154,14 @@ def validate(p: Params) -> None:
     for name in _NON_NEGATIVE:
         if getattr(p, name) < 0.0:
             raise InputError(f"parameter {name} must be non-negative, got {getattr(p, name)!r}")
+    if p.materials != CUSTOM:
+        if not isinstance(p.materials, str) or p.materials not in MATERIALS:
+            raise InputError(f"unknown material set {p.materials!r} "
+                             f"(known: {', '.join(MATERIALS)}, or {CUSTOM!r} for your own rho, E, G)")
+        for key, value in MATERIALS[p.materials].items():
+            if getattr(p, key) != value:
+                raise InputError(f"parameter {key}={getattr(p, key)!r} is not the {p.materials!r} "
+                                 f"set's {value!r}; label it materials={CUSTOM!r}")
     if p.n_b != round(p.n_b):
         raise InputError(f"parameter n_b must be an integer number of lobes, got {p.n_b!r}")
     if not p.d_i < p.d_e:

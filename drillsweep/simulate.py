@@ -24,6 +24,10 @@ STATE_NAMES = ("x", "x_dot", "phi", "phi_dot")
 TWO_PI = 2.0 * math.pi
 
 
+def _is_number(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
 class Status(enum.IntEnum):
     """How an integration ended; ``message`` is what the user sees."""
 
@@ -53,7 +57,8 @@ class Settings:
         rtol, atol: relative and absolute error tolerances of the RKF45 controller.
         max_step: largest step [s]; keeps observers from stepping over short events.
         max_steps: budget of step attempts (accepted + rejected).
-        stick_threshold: |phi_dot| below this counts as stuck [rad/s] (MODEL-NOTES §4: 10/eps).
+        stick_threshold: |phi_dot| below this counts as stuck [rad/s]; None means 10/eps, ten
+            times the friction smoothing width (1e-3 rad/s for Table 1; MODEL-NOTES §4).
         transition: ``"printed"`` (Eq. 15 as printed) or ``"continuous"`` (MODEL-NOTES §3).
         max_peaks: how many of the last peaks of x and phi_dot are kept.
         method: the stepper; ``"rkf45"``.
@@ -65,7 +70,7 @@ class Settings:
     atol: float = 1e-10
     max_step: float = 0.01
     max_steps: int = 200_000_000
-    stick_threshold: float = 1e-3
+    stick_threshold: float | None = None
     transition: str = "printed"
     max_peaks: int = 64
     method: str = "rkf45"
@@ -73,9 +78,11 @@ class Settings:
     def __post_init__(self) -> None:
         for name in ("t_end", "rtol", "atol", "max_step", "stick_threshold"):
             v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            if name == "stick_threshold" and v is None:
+                continue
+            if not (_is_number(v) and math.isfinite(v) and v > 0):
                 raise InputError(f"{name} must be a positive finite number, got {v!r}")
-        if not (isinstance(self.transient, (int, float)) and math.isfinite(self.transient)
+        if not (_is_number(self.transient) and math.isfinite(self.transient)
                 and 0.0 <= self.transient < self.t_end):
             raise InputError(f"transient={self.transient!r} s must satisfy 0 <= transient < "
                              f"t_end={self.t_end!r} s")
@@ -89,6 +96,12 @@ class Settings:
             raise InputError(f"transition must be 'printed' or 'continuous', got {self.transition!r}")
         if self.method != "rkf45":
             raise InputError(f"unknown method {self.method!r} (known: rkf45)")
+
+    def resolved(self, params: Params) -> Settings:
+        """These settings with the stick threshold made explicit (10/eps when None)."""
+        if self.stick_threshold is not None:
+            return self
+        return replace(self, stick_threshold=10.0 / params.eps)
 
     def replace(self, **changes: object) -> Settings:
         names = {f.name for f in fields(Settings)}
@@ -281,8 +294,6 @@ def resolve(model: str | Params, settings: Settings | None = None, **changes: ob
         raise InputError(f"expected a scenario name or Params, got {type(model).__name__}")
     param_changes = {k: v for k, v in changes.items() if k in params.to_dict()}
     setting_changes = {k: v for k, v in changes.items() if k not in param_changes}
-    if "materials" in param_changes:
-        params = params.with_materials(str(param_changes.pop("materials")))
     if param_changes:
         params = params.replace(**param_changes)
     if setting_changes:
@@ -312,6 +323,7 @@ def simulate(model: str | Params = "normal", *, settings: Settings | None = None
         where it stopped (it does not raise).
     """
     params, settings = resolve(model, settings, **changes)
+    settings = settings.resolved(params)
     y0 = np.array(check_state(initial_state), dtype=np.float64)
     if not math.isfinite(phi_mr0):
         raise InputError(f"phi_mr0 must be finite, got {phi_mr0!r}")

@@ -172,7 +172,8 @@ def build_spec(sweep: str, base: Params, settings: Settings, wobs_N: list[float]
                 ordered = vals if d == UP else vals[::-1]
                 after = f"{label}_up" if (d == DOWN and direction == "both") else None
                 lines.append(Line(f"{label}_{d}", w, FOLLOWED, d, ordered, after))
-    spec = SweepSpec(sweep, scenario, base, settings, state, tuple(lines), __version__)
+    spec = SweepSpec(sweep, scenario, base, settings.resolved(base), state, tuple(lines),
+                     __version__)
     for ln in spec.lines:            # every point must be a valid model (e.g. ROP > 0, Eq 11)
         for k in range(len(ln.values)):
             spec.point_params(ln, k)

@@ -180,20 +180,23 @@ def test_unknown_material_set():
         base().with_materials("titanium")
 
 
-@pytest.mark.xfail(strict=True, reason="bug: Params.replace(materials='steel') relabels the "
-                   "parameters as steel but keeps the paper set's G = 7.8e11 Pa")
-def test_replace_materials_applies_or_refuses_the_set():
-    try:
-        p = base().replace(materials="steel")
-    except InputError:
-        return
-    assert p.materials != "steel" or p.G == MATERIALS["steel"]["G"]
+def test_replace_materials_applies_the_set():
+    p = base().replace(materials="steel")
+    assert (p.materials, p.rho, p.E, p.G) == ("steel", *MATERIALS["steel"].values())
+    assert p.replace(materials="paper").G == MATERIALS["paper"]["G"]
 
 
-@pytest.mark.xfail(strict=True, reason="bug: Params accepts any materials label, e.g. 'bogus'")
+def test_hand_set_moduli_are_labelled_custom():
+    assert base().replace(G=1.0e11).materials == "custom"
+    assert base().replace(materials="steel", G=5.0e11).materials == "custom"
+    assert base().replace(G=MATERIALS["paper"]["G"]).materials == "paper"
+
+
 def test_unknown_materials_label_is_refused_by_params():
     with pytest.raises(InputError, match="bogus"):
         base().replace(materials="bogus")
+    with pytest.raises(InputError, match="custom"):
+        dataclasses.replace(base(), G=1.0e11)       # labelled 'paper' with a foreign G
 
 
 # --- validation of Settings and simulate() -------------------------------------------------------
