@@ -14,6 +14,21 @@ Structure (so that a second stepper can reuse everything but the step):
 * :func:`observe` — the streaming observers over the analysis window (extrema with cubic-Hermite
   refinement, peaks, stick and contact-loss time, the two flags).
 * :func:`integrate` — the driving loop: step-size control, status codes, observers, sampling.
+
+How it is compiled (measured in ``benchmarks/bench_kernel.py``; together these took the loop
+from about 1.65x to about 1.05x the time of the same loop in C, ``benchmarks/rkf45_ref.c``):
+
+* ``error_model="numpy"``: a float division by zero gives inf/NaN (IEEE) instead of raising
+  ZeroDivisionError, so no function here can raise, as promised above, and the divisions carry no
+  hidden branches. No division by zero is reachable with valid input; a NaN from one would be caught
+  by the loop's finiteness checks. This is not fastmath: rounding and inf/NaN behaviour stay IEEE.
+* ``inline="always"`` on the step chain (friction, contact, rhs, rkf45_attempt, error_norm):
+  numba inlines them into the loop. Called, each passed ``p`` with reference counting (atomic
+  operations) and a call per stage; LLVM alone did not inline them.
+* Arrays passed to a non-inlined jitted function cost an atomic incref and decref per call
+  unless numba can prune the pair, which it does only when the array's last use is in the
+  function's first block. So :func:`observe` and :func:`_sample` read their inputs into scalars
+  first, and :func:`integrate` calls :func:`observe` only for steps that reach the window.
 """
 
 from __future__ import annotations
@@ -133,13 +148,13 @@ TWO_OVER_PI = 2.0 / math.pi
 UNIT_ROUNDOFF = 2.220446049250313e-16
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def friction(phi_dot, mu_e, mu_d, tau, eps):
     """Smoothed dry-friction coefficient f(phi_dot) of Eq 12, opposing rotation (MODEL-NOTES §2)."""
     return TWO_OVER_PI * math.atan(eps * phi_dot) * ((mu_e - mu_d) / (1.0 + tau * abs(phi_dot)) + mu_d)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def contact(x, phi, phi_dot, p):
     """Bit-rock axial force [N] and torque on bit [N·m] of Eqs 13-15 (0 without contact)."""
     g = x - p[P_S_0] * math.sin(p[P_N_B] * phi)
@@ -158,7 +173,7 @@ def contact(x, phi, phi_dot, p):
     return force, k_c * (p[P_FRIC_ARM] * eta * f + p[P_CUT] * half_band)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def rhs(t, x, x_dot, phi, phi_dot, p):
     """Time derivative of the state (x, x_dot, phi, phi_dot) at time t (Eqs 7-8 with 13-15)."""
     force, torque = contact(x, phi, phi_dot, p)
@@ -168,7 +183,7 @@ def rhs(t, x, x_dot, phi, phi_dot, p):
     return x_dot, x_ddot, phi_dot, phi_ddot
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def rkf45_attempt(t, y0, y1, y2, y3, k10, k11, k12, k13, h, p):
     """One RKF45 attempt from (t, y) with k1 = f(t, y) already known.
 
@@ -207,13 +222,13 @@ def rkf45_attempt(t, y0, y1, y2, y3, k10, k11, k12, k13, h, p):
     return n0, n1, n2, n3, e0, e1, e2, e3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def _scaled(err, a, b, rtol, atol):
     s = err / (atol + rtol * max(abs(a), abs(b)))
     return s * s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy", inline="always")
 def error_norm(e0, e1, e2, e3, y0, y1, y2, y3, n0, n1, n2, n3, rtol, atol):
     """RMS norm of the error scaled by atol + rtol max(|y_old|, |y_new|), componentwise."""
     s = (_scaled(e0, y0, n0, rtol, atol) + _scaled(e1, y1, n1, rtol, atol)
@@ -221,7 +236,7 @@ def error_norm(e0, e1, e2, e3, y0, y1, y2, y3, n0, n1, n2, n3, rtol, atol):
     return math.sqrt(0.25 * s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hermite(theta, h, a, da, b, db):
     """Cubic Hermite interpolant on [0, h] at theta in [0, 1] from values and slopes at both ends."""
     t2 = theta * theta
@@ -230,7 +245,7 @@ def hermite(theta, h, a, da, b, db):
             + (-2.0 * t3 + 3.0 * t2) * b + (t3 - t2) * h * db)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hermite_extremum(h, a, da, b, db):
     """(theta, value) of the interior extremum of the cubic Hermite interpolant on [0, h].
 
@@ -258,88 +273,100 @@ def hermite_extremum(h, a, da, b, db):
     return theta, hermite(theta, h, a, da, b, db)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _push_peak(buf, count, value):
-    buf[count % buf.shape[0]] = value
+    """Store the count-th peak in the ring buffer buf (which keeps the last buf.size peaks)."""
+    if buf.shape[0] > 0:
+        buf[count % buf.shape[0]] = value
 
 
-@njit(cache=True)
-def _extrema(obs, s, tw):
-    obs[O_X_MAX] = max(obs[O_X_MAX], s[0])
-    obs[O_X_MIN] = min(obs[O_X_MIN], s[0])
-    obs[O_XD_MAX] = max(obs[O_XD_MAX], s[1])
-    obs[O_XD_MIN] = min(obs[O_XD_MIN], s[1])
-    obs[O_PD_MAX] = max(obs[O_PD_MAX], s[3])
-    obs[O_PD_MIN] = min(obs[O_PD_MIN], s[3])
-    obs[O_TW_MAX] = max(obs[O_TW_MAX], tw)
-    obs[O_TW_MIN] = min(obs[O_TW_MIN], tw)
+@njit(cache=True, error_model="numpy")
+def _extrema(obs, x, x_dot, phi_dot, twist):
+    obs[O_X_MAX] = max(obs[O_X_MAX], x)
+    obs[O_X_MIN] = min(obs[O_X_MIN], x)
+    obs[O_XD_MAX] = max(obs[O_XD_MAX], x_dot)
+    obs[O_XD_MIN] = min(obs[O_XD_MIN], x_dot)
+    obs[O_PD_MAX] = max(obs[O_PD_MAX], phi_dot)
+    obs[O_PD_MIN] = min(obs[O_PD_MIN], phi_dot)
+    obs[O_TW_MAX] = max(obs[O_TW_MAX], twist)
+    obs[O_TW_MIN] = min(obs[O_TW_MIN], twist)
 
 
-@njit(cache=True)
-def _slope_extremum(obs, i_max, t0, h, t_transient, a, da, b, db):
-    """Fold an interior extremum of one component over the step [t0, t0 + h] into obs.
+@njit(cache=True, error_model="numpy")
+def _slope_extremum(t0, h, t_transient, a, da, b, db):
+    """Interior extremum of one component over the step [t0, t0 + h], if inside the window.
 
-    Called with the component's values a, b and slopes da, db at both ends. A slope sign change
-    means an interior extremum; it is located on the cubic Hermite interpolant and, if it lies in
-    the window, folded into obs[i_max] (a maximum) or obs[i_max + 1] (a minimum).
-    Returns (True, value) for a maximum inside the window (a peak), else (False, 0.0).
+    a, b: the component's values at both ends; da, db: its slopes. A slope sign change means an
+    interior extremum, located on the cubic Hermite interpolant. Returns (kind, value): kind 1 for
+    a maximum, -1 for a minimum, 0 for none (or one before t_transient).
     """
     if da > 0.0 and db <= 0.0:
-        theta, v = hermite_extremum(h, a, da, b, db)
-        if t0 + theta * h >= t_transient:
-            obs[i_max] = max(obs[i_max], v)
-            return True, v
+        kind = 1
     elif da < 0.0 and db >= 0.0:
-        theta, v = hermite_extremum(h, a, da, b, db)
-        if t0 + theta * h >= t_transient:
-            obs[i_max + 1] = min(obs[i_max + 1], v)
-    return False, 0.0
+        kind = -1
+    else:
+        return 0, 0.0
+    theta, v = hermite_extremum(h, a, da, b, db)
+    if t0 + theta * h >= t_transient:
+        return kind, v
+    return 0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd):
     """Fold the accepted step [t0, t0 + h] into the observers (window t >= t_transient).
 
     s0, s1: states (x, x_dot, phi, phi_dot) at both ends; d0, d1: their time derivatives.
-    Written without loops over components: a loop here keeps numba from pruning the reference
-    counting of the eight array arguments (16 atomic operations per call, about 130 ns).
     """
+    # inputs first, so that these five arrays cost no reference counting (module docstring)
+    x0, xd0, phi0, pd0 = s0[0], s0[1], s0[2], s0[3]
+    x1, xd1, phi1, pd1 = s1[0], s1[1], s1[2], s1[3]
+    dx0, dxd0, dpd0 = d0[0], d0[1], d0[3]
+    dx1, dxd1, dpd1 = d1[0], d1[1], d1[3]
+    phi_mr0, omega, s_0, n_b, eta = p[P_PHI_MR0], p[P_OMEGA], p[P_S_0], p[P_N_B], p[P_ETA]
     t1 = t0 + h
     if t1 < t_transient:
         return
     ta = max(t0, t_transient)          # start of the part of the step inside the window
     dt_in = t1 - ta
-    omega = p[P_OMEGA]
-    eta = p[P_ETA]
     first = obs[O_WINDOW] == 0.0 and t0 < t_transient   # step straddling the window start
-    tw1 = p[P_PHI_MR0] + omega * t1 - s1[2]
-    tw0 = p[P_PHI_MR0] + omega * t0 - s0[2]
-    g0 = s0[0] - p[P_S_0] * math.sin(p[P_N_B] * s0[2])
-    g1 = s1[0] - p[P_S_0] * math.sin(p[P_N_B] * s1[2])
+    tw1 = phi_mr0 + omega * t1 - phi1
+    tw0 = phi_mr0 + omega * t0 - phi0
+    g0 = x0 - s_0 * math.sin(n_b * phi0)
+    g1 = x1 - s_0 * math.sin(n_b * phi1)
     # end-point extrema; the start point counts when the window opens exactly on it
     if obs[O_WINDOW] == 0.0 and t0 >= t_transient:
-        _extrema(obs, s0, tw0)
-    _extrema(obs, s1, tw1)
-    # interior extrema of x, x_dot and phi_dot from a slope sign change (Hermite-refined);
-    # maxima of x and phi_dot are also peaks
-    peak, v = _slope_extremum(obs, O_X_MAX, t0, h, t_transient, s0[0], d0[0], s1[0], d1[0])
-    if peak:
+        _extrema(obs, x0, xd0, pd0, tw0)
+    _extrema(obs, x1, xd1, pd1, tw1)
+    # interior extrema of x, x_dot and phi_dot; maxima of x and phi_dot are also peaks
+    kind, v = _slope_extremum(t0, h, t_transient, x0, dx0, x1, dx1)
+    if kind > 0:
+        obs[O_X_MAX] = max(obs[O_X_MAX], v)
         _push_peak(peaks_x, int(obs[O_N_PEAKS_X]), v)
         obs[O_N_PEAKS_X] += 1.0
         obs[O_X_PEAK_MAX] = max(obs[O_X_PEAK_MAX], v)
-    _slope_extremum(obs, O_XD_MAX, t0, h, t_transient, s0[1], d0[1], s1[1], d1[1])
-    peak, v = _slope_extremum(obs, O_PD_MAX, t0, h, t_transient, s0[3], d0[3], s1[3], d1[3])
-    if peak:
+    elif kind < 0:
+        obs[O_X_MIN] = min(obs[O_X_MIN], v)
+    kind, v = _slope_extremum(t0, h, t_transient, xd0, dxd0, xd1, dxd1)
+    if kind > 0:
+        obs[O_XD_MAX] = max(obs[O_XD_MAX], v)
+    elif kind < 0:
+        obs[O_XD_MIN] = min(obs[O_XD_MIN], v)
+    kind, v = _slope_extremum(t0, h, t_transient, pd0, dpd0, pd1, dpd1)
+    if kind > 0:
+        obs[O_PD_MAX] = max(obs[O_PD_MAX], v)
         _push_peak(peaks_pd, int(obs[O_N_PEAKS_PD]), v)
         obs[O_N_PEAKS_PD] += 1.0
         obs[O_PD_PEAK_MAX] = max(obs[O_PD_PEAK_MAX], v)
+    elif kind < 0:
+        obs[O_PD_MIN] = min(obs[O_PD_MIN], v)
     # time integrals over the part of the step inside the window (trapezoidal indicators)
-    stuck1 = 1.0 if abs(s1[3]) < stick_thr else 0.0
+    stuck1 = 1.0 if abs(pd1) < stick_thr else 0.0
     loose1 = 1.0 if g1 < -eta else 0.0
     if first:
         stuck0, loose0, twa = stuck1, loose1, tw1
     else:
-        stuck0 = 1.0 if abs(s0[3]) < stick_thr else 0.0
+        stuck0 = 1.0 if abs(pd0) < stick_thr else 0.0
         loose0 = 1.0 if g0 < -eta else 0.0
         twa = tw0
     obs[O_TW_INT] += 0.5 * (twa + tw1) * dt_in
@@ -352,7 +379,7 @@ def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peak
     obs[O_WINDOW] += dt_in
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _init_obs(obs):
     inf = np.inf
     for i in range(N_OBS):
@@ -363,9 +390,14 @@ def _init_obs(obs):
         obs[i] = inf
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sample(t0, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k):
     """Fill the samples whose times fall in (t0, t0 + h]; returns the next sample index."""
+    # inputs first, so that these four arrays cost no reference counting (module docstring)
+    a0, a1, a2, a3 = s0[0], s0[1], s0[2], s0[3]
+    da0, da1, da2, da3 = d0[0], d0[1], d0[2], d0[3]
+    b0, b1, b2, b3 = s1[0], s1[1], s1[2], s1[3]
+    db0, db1, db2, db3 = d1[0], d1[1], d1[2], d1[3]
     n = samples.shape[0]
     t1 = t0 + h
     while k < n:
@@ -373,13 +405,15 @@ def _sample(t0, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k):
         if tk > t1 and not last:
             break
         theta = min(max((tk - t0) / h, 0.0), 1.0)
-        for c in range(4):
-            samples[k, c] = hermite(theta, h, s0[c], d0[c], s1[c], d1[c])
+        samples[k, 0] = hermite(theta, h, a0, da0, b0, db0)
+        samples[k, 1] = hermite(theta, h, a1, da1, b1, db1)
+        samples[k, 2] = hermite(theta, h, a2, da2, b2, db2)
+        samples[k, 3] = hermite(theta, h, a3, da3, b3, db3)
         k += 1
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, max_steps,
               stick_thr, obs, peaks_x, peaks_pd, y_final, sample_t0, sample_dt, samples):
     """Integrate from t = 0 to t_end; fill obs, the peak ring buffers, y_final and samples.
@@ -454,7 +488,7 @@ def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, 
         n_acc += 1
         obs[O_H_MIN] = min(obs[O_H_MIN], h)
         obs[O_H_MAX] = max(obs[O_H_MAX], h)
-        if t + h >= t_transient:   # the test observe starts with, done here to spare the call
+        if t + h >= t_transient:   # observe's own first test, here to spare the call
             observe(t, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd)
         if k_sample < samples.shape[0]:
             k_sample = _sample(t, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k_sample)
@@ -477,7 +511,7 @@ def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, 
     return status
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rkf45_fixed(p, y_init, t_end, n_steps, out5, out4):
     """Fixed-step RKF45 from t = 0 (tests of the convergence order): 5th- and 4th-order ends."""
     h = t_end / n_steps
