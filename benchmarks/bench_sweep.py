@@ -6,8 +6,8 @@ Writes the ``## Sweep`` section of benchmarks/RESULTS.md (other sections are kep
 
 1. a restarted length sweep of >= 64 points with ``--jobs 1`` and ``--jobs 2`` (wall time of the
    whole command, and the speed-up; target >= 1.8x on 2 cores);
-2. peak resident memory (parent + workers, from ``/usr/bin/time``-style rusage of the children) of a
-   1000-point sweep (target <= 300 MB);
+2. peak resident memory of a 1000-point sweep, of the parent and of parent + workers summed
+   (sampled from /proc every 50 ms; target <= 300 MB);
 3. wall time of the README's main job, ``python -m drillsweep length --wob 5000``;
 4. ``run sweeps/paper.toml --dry-run``'s estimate for one figure against a real run of it.
 
@@ -17,31 +17,28 @@ Every number comes from running the real command line in a subprocess, as a user
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import re
-import resource
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results_md import machine, write_section  # noqa: E402
+
 ROOT = Path(__file__).resolve().parent.parent
-RESULTS = ROOT / "benchmarks" / "RESULTS.md"
 PY = sys.executable
 
 
-def run(args: list[str], cwd: str) -> tuple[float, float]:
-    """Wall time [s] and peak RSS [MB] of the largest process (parent or a worker)."""
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+def run(args: list[str], cwd: str) -> float:
+    """Wall time [s] of one drillsweep command line."""
     start = time.perf_counter()
     proc = subprocess.run([PY, "-m", "drillsweep", *args], cwd=cwd, capture_output=True, text=True)
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"failed: drillsweep {' '.join(args)}\n{proc.stderr}")
-    after = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return wall, max(before, after) / 1024.0
+    return wall
 
 
 def peak_rss_tree(args: list[str], cwd: str) -> tuple[float, float, float]:
@@ -90,28 +87,6 @@ def _rss_mb(pid: int) -> float:
     return 0.0
 
 
-def machine() -> str:
-    cpu = "unknown"
-    try:
-        cpu = next(line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
-                   if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    import numba
-
-    from drillsweep import __version__
-    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"numba {numba.__version__}, drillsweep {__version__}, {time.strftime('%Y-%m-%d')}")
-
-
-def write_section(text: str) -> None:
-    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    pattern = re.compile(r"^## Sweep\n.*?(?=^## |\Z)", re.S | re.M)
-    section = "## Sweep\n\n" + text.strip() + "\n\n"
-    new = pattern.sub(section, old) if pattern.search(old) else old.rstrip() + "\n\n" + section
-    RESULTS.write_text(new)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="smaller sweeps (for a smoke test)")
@@ -124,8 +99,8 @@ def main() -> None:
         span = ["--t-end", "300" if opts.quick else "1500", "--transient",
                 "250" if opts.quick else "1400"]
         common = ["length", "--wob", "5000", "--ldp", n64, "--ic", "restarted", *span, "--quiet"]
-        w1, _ = run([*common, "--jobs", "1", "--out", "j1.h5"], tmp)
-        w2, _ = run([*common, "--jobs", "2", "--out", "j2.h5"], tmp)
+        w1 = run([*common, "--jobs", "1", "--out", "j1.h5"], tmp)
+        w2 = run([*common, "--jobs", "2", "--out", "j2.h5"], tmp)
         rows.append(f"| restarted length sweep, 64 points, {span[1]} s each, `--jobs 1` | "
                     f"{w1:.1f} s | |")
         rows.append(f"| same, `--jobs 2` | {w2:.1f} s | speed-up **{w1 / w2:.2f}×** "
@@ -141,7 +116,7 @@ def main() -> None:
                     "target ≤ 300 MB |")
         # 3. the main job
         if not opts.quick:
-            wall, _ = run(["length", "--wob", "5000", "--quiet", "--out", "main.h5"], tmp)
+            wall = run(["length", "--wob", "5000", "--quiet", "--out", "main.h5"], tmp)
             rows.append(f"| README main job `length --wob 5000` (992 points × 1500 s) | "
                         f"{wall:.0f} s | |")
         # 4. dry-run estimate vs a real run of one figure
@@ -149,7 +124,7 @@ def main() -> None:
         est = subprocess.run([PY, "-m", "drillsweep", "run", str(ROOT / "sweeps" / "paper.toml"),
                               "--dry-run"], cwd=tmp, capture_output=True, text=True).stdout
         m = re.search(rf"{spec.name}.*?\n.*?estimated (\d+) s", est)
-        wall, _ = run(["run", str(spec), "--out-dir", "res", "--quiet"], tmp)
+        wall = run(["run", str(spec), "--out-dir", "res", "--quiet"], tmp)
         m_total = re.search(r"total: (\d+) points, estimated ([\d.]+) min", est)
         rows.append(f"| `run sweeps/paper.toml --dry-run`: estimate for {spec.name} | "
                     f"{m.group(1) if m else '?'} s | real run {wall:.0f} s |")
@@ -160,7 +135,7 @@ def main() -> None:
     text = (f"Machine: {machine()}.\nCommand: `python benchmarks/bench_sweep.py"
             f"{' --quick' if opts.quick else ''}`. Wall times are of the whole command line "
             "(start-up, cache load, file writing included).\n\n" + table)
-    write_section(text)
+    write_section("Sweep", text)
     print(text)
 
 
