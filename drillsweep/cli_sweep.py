@@ -326,8 +326,7 @@ def execute_sweep(spec, out: str, args: argparse.Namespace) -> int:
             print(f"error: interrupted; finished points are in {out}; continue with --resume",
                   file=sys.stderr)
             return EXIT_INTERRUPTED
-    print(f"wrote {out}: {outcome.n_computed} points computed in {outcome.wall_time:.1f} s",
-          file=sys.stderr)
+    print(f"{outcome.summary}; {outcome.n_computed} computed now; wrote {out}", file=sys.stderr)
     if outcome.failed:
         for line, value, reason in outcome.failed:
             print(f"error: {line} at {spec.coordinate}={value:g}: {reason}", file=sys.stderr)

@@ -441,8 +441,11 @@ def plot_regime_markers(ax, stick_slip: Iterable[float] = (), bit_bounce: Iterab
     out = {}
     for name, xs in (("stick_slip", stick_slip), ("bit_bounce", bit_bounce), ("failed", failed)):
         xs = np.asarray(list(xs), dtype=float)
+        style = dict(styles[name])
+        if xs.size == 0:
+            style["label"] = "_" + style["label"]     # nothing to mark: keep out of legends
         (line,) = ax.plot(xs, np.full(xs.shape, y), linestyle="none", transform=transform,
-                          gid=name, **styles[name])
+                          gid=name, **style)
         _clip_to_columns(ax, line)
         out[name] = line
     return out

@@ -34,7 +34,7 @@ import numpy as np
 from .errors import InputError
 from .params import Params
 from .simulate import Result, Settings, check_state, simulate
-from .units import N_PER_LBF, RAD_S_PER_RPM
+from .units import N_PER_LBF, RAD_S_PER_RPM, lbf
 
 LENGTH = "length"
 FREQUENCY = "frequency"
@@ -81,7 +81,7 @@ class Line:
     start_after: str | None = None   # name of the line whose last point seeds this one
 
     def to_dict(self) -> dict[str, object]:
-        return {"name": self.name, "wob_N": self.wob_N, "wob_lbf": self.wob_N / N_PER_LBF,
+        return {"name": self.name, "wob_N": self.wob_N, "wob_lbf": lbf(self.wob_N),
                 "ic": self.ic, "direction": self.direction, "values": list(self.values),
                 "start_after": self.start_after}
 
@@ -296,7 +296,8 @@ class SweepOutcome:
     n_points: int
     n_computed: int
     failed: list[tuple[str, float, str]]   # (line, coordinate value, reason)
-    wall_time: float
+    wall_time: float                        # [s] including loading the kernel and workers
+    summary: str = ""                       # the progress line at the end
 
 
 def _term_handler(signum, frame):  # noqa: ARG001
@@ -372,7 +373,6 @@ def run_sweep(spec: SweepSpec, writer, backend=None, quiet: bool = False,
     progress = Progress(total, already, quiet, label)
     warm_up()                     # compile or load the numba cache here, before workers start
     old_term = signal.signal(signal.SIGTERM, _term_handler) if _main_thread() else None
-    start = time.monotonic()
     computed = 0
     try:
         with backend:
@@ -411,8 +411,8 @@ def run_sweep(spec: SweepSpec, writer, backend=None, quiet: bool = False,
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
     failed = writer.failed([ln.name for ln in spec.lines])
-    print(progress.line(), file=sys.stderr, flush=True)     # the summary, also with --quiet
-    return SweepOutcome(writer.path, total, computed, failed, time.monotonic() - start)
+    return SweepOutcome(writer.path, total, computed, failed, time.monotonic() - progress.start,
+                        progress.line())
 
 
 def _main_thread() -> bool:

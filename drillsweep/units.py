@@ -47,8 +47,12 @@ def parse_force(text: str) -> float:
 
 
 def lbf(value_n: float) -> float:
-    """Newtons to lbf (exact factor), for labels and file attributes."""
-    return value_n / N_PER_LBF
+    """Newtons to lbf (exact factor), for labels and file attributes.
+
+    Rounded to 9 decimals, so that a WOB typed as 15000 lbf reads back as 15000.0, not
+    15000.000000000002 (the newton value is what the model uses and is stored exactly).
+    """
+    return round(value_n / N_PER_LBF, 9)
 
 
 def rpm_to_rad_s(rpm: float) -> float:
