@@ -15,8 +15,9 @@ Structure (so that a second stepper can reuse everything but the step):
   refinement, peaks, stick and contact-loss time, the two flags).
 * :func:`integrate` — the driving loop: step-size control, status codes, observers, sampling.
 
-How it is compiled (measured in ``benchmarks/bench_kernel.py``; together these took the loop
-from about 1.65x to about 1.05x the time of the same loop in C, ``benchmarks/rkf45_ref.c``):
+How it is compiled (measured in ``benchmarks/bench_kernel.py``: together these took the loop from
+1.65x the time per step of the same loop in C, ``benchmarks/rkf45_ref.c``, to 1.0x over 1500 s
+with the first 1400 s discarded, and 1.13x when every step is in the window):
 
 * ``error_model="numpy"``: a float division by zero gives inf/NaN (IEEE) instead of raising
   ZeroDivisionError, so no function here can raise, as promised above, and the divisions carry no
