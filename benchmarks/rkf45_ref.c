@@ -9,7 +9,9 @@
  * Python evaluation order, so with -O2 (no FMA contraction on baseline x86-64) the results should
  * agree with numba to the last bit.
  *
- * Build:  cc -O2 -o rkf45_ref rkf45_ref.c -lm
+ * Build:  cc -O2 -o rkf45_ref rkf45_ref.c -lm   (benchmarks/bench_kernel.py does this)
+ * GCC contracts a*b+c into FMA when the target has it (-march=native) unless -ffp-contract=off;
+ * the results then differ from numba's in the last bits and the step counts by a few.
  * Input on stdin (whitespace separated):
  *   20 parameters in the P_* layout of _kernel.py (drillsweep.simulate.kernel_params),
  *   x0 xdot0 phi0 phidot0  t_end t_transient rtol atol h_max max_steps stick_thr max_peaks
@@ -210,7 +212,7 @@ static void observe(double t0, double h, const double *s0, const double *d0, con
             if (t0 + theta * h >= t_transient) {
                 obs[i_max] = dmax(obs[i_max], v);
                 if (comp == 0) {
-                    peaks_x[(long)obs[O_N_PEAKS_X] % n_peaks] = v;
+                    peaks_x[(long)obs[O_N_PEAKS_X] % n_peaks] = v;   /* n_peaks >= 1 */
                     obs[O_N_PEAKS_X] += 1.0;
                     obs[O_X_PEAK_MAX] = dmax(obs[O_X_PEAK_MAX], v);
                 } else if (comp == 3) {
@@ -304,7 +306,7 @@ static int integrate(const double *p, const double *y_init, double t_end, double
         n_acc++;
         obs[O_H_MIN] = dmin(obs[O_H_MIN], h);
         obs[O_H_MAX] = dmax(obs[O_H_MAX], h);
-        if (observers)
+        if (observers && t + h >= t_transient)
             observe(t, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd,
                     n_peaks);
         t = t_new;
