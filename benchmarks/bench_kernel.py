@@ -242,9 +242,10 @@ def bench_scipy(mode: Mode) -> list[dict]:
 
 def compiler() -> tuple[str | None, str]:
     """The system C compiler ($CC, cc, gcc or clang) and its version line."""
-    cc = os.environ.get("CC") or shutil.which("cc") or shutil.which("gcc") or shutil.which("clang")
+    names = [os.environ["CC"]] if os.environ.get("CC") else ["cc", "gcc", "clang"]
+    cc = next((path for path in map(shutil.which, names) if path), None)
     if not cc:
-        return None, "no C compiler found ($CC, cc, gcc, clang): C rows skipped"
+        return None, f"no C compiler found ({', '.join(names)}): the C rows are skipped"
     try:
         proc = subprocess.run([cc, "--version"], capture_output=True, text=True, timeout=30,
                               check=False)
@@ -265,7 +266,11 @@ def build_c_variants() -> tuple[list[dict], list[str]]:
     for label, flags, observers in C_VARIANTS:
         exe = BUILD / ("rkf45_ref" + re.sub(r"[^A-Za-z0-9]+", "_", " " + " ".join(flags)))
         cmd = [cc, *flags, "-Wall", "-o", str(exe), str(C_SOURCE), "-lm"]
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        except OSError as exc:
+            notes.append(f"{label}: could not run the compiler, skipped: {exc}")
+            continue
         if proc.returncode != 0:
             notes.append(f"{label}: build failed, skipped: {proc.stderr.strip()[:300]}")
             continue
