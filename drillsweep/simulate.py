@@ -338,6 +338,7 @@ def simulate(model: str | Params = "normal", *, settings: Settings | None = None
         samples = np.full((n_samples, 4), np.nan)
     else:
         samples = np.empty((0, 4))
+    _load_kernel()
     obs = np.empty(K.N_OBS)
     peaks_x = np.full(settings.max_peaks, np.nan)
     peaks_pd = np.full(settings.max_peaks, np.nan)
@@ -400,6 +401,22 @@ def _trajectory(samples, sample_from, sample_dt, coeffs: Coefficients, phi_mr0) 
     phi_mr = phi_mr0 + coeffs.omega_mr * t
     return Trajectory(t=t, x=x, x_dot=x_dot, phi=phi, phi_dot=phi_dot, phi_mr=phi_mr,
                       twist=phi_mr - phi, gap=x - coeffs.s_0 * np.sin(coeffs.n_b * phi))
+
+
+_KERNEL_LOADED = False
+
+
+def _load_kernel() -> None:
+    """Compile the kernel or load it from numba's cache once per process, outside the timing of
+    any run (so the first Result.wall_time is the run's own)."""
+    global _KERNEL_LOADED
+    if _KERNEL_LOADED:
+        return
+    p = kernel_params(derive(get_scenario("normal").params))
+    K.integrate(K.METHOD_RKF45, p, np.zeros(4), 1e-3, 0.0, 1e-6, 1e-9, 1e-3, 0.0, 1000, 1e-3,
+                np.empty(K.N_OBS), np.full(1, np.nan), np.full(1, np.nan), np.empty(4), 0.0, 0.0,
+                np.empty((0, 4)))
+    _KERNEL_LOADED = True
 
 
 def warm_up() -> float:
