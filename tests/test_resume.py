@@ -1,0 +1,313 @@
+"""Crash safety and --resume: a sweep killed with SIGKILL (parent and workers) leaves a readable
+file whose ``done`` mask is the truth, and --resume completes it to exactly what an uninterrupted
+run writes. A resume of another spec, or a second run onto an existing file, is refused and the
+file left as it was.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from sweep_helpers import (
+    age,
+    assert_input_error,
+    assert_same_results,
+    cli,
+    cli_inproc,
+    computed,
+    done_count,
+    fingerprint,
+    group_names,
+    read_group,
+)
+
+#: 2 lines x 15 points of 60 s; --max-step 2e-4 makes each point cost ~0.1-0.2 s so the run lasts a
+#: few seconds and can be interrupted in the middle. Both lines: a followed chain must resume
+#: from the last stored state, restarted points from scratch.
+SPEC = ["length", "--wob", "5000", "--ldp", "700:980:20", "--ic", "both",
+        "--t-end", "60", "--transient", "50", "--max-step", "2e-4", "--quiet"]
+N_POINTS = 30
+#: A small sweep for the refusal tests.
+SMALL = ["length", "--wob", "5000", "--ldp", "700:780:40", "--ic", "both",
+         "--t-end", "20", "--transient", "10", "--quiet", "--jobs", "1"]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("reference")
+    proc = cli([*SPEC, "--jobs", "2", "--out", "ref.h5"], cwd=d)
+    assert proc.returncode == 0, proc.stderr
+    return d / "ref.h5"
+
+
+def with_option(args: list[str], flag: str, value: str) -> list[str]:
+    """``args`` with ``flag`` set to ``value`` (replaced if present, else appended)."""
+    if flag not in args:
+        return [*args, flag, value]
+    out = list(args)
+    out[out.index(flag) + 1] = value
+    return out
+
+
+def kill_midway(args: list[str], out: Path, cwd: Path, timeout: float = 120.0) -> int:
+    """Start the sweep, wait until some but not all points are done, SIGKILL its whole process
+    group (the parent and its loky workers); returns the done count seen before the kill."""
+    proc = subprocess.Popen([sys.executable, "-m", "drillsweep", *args, "--out", str(out)],
+                            cwd=cwd, start_new_session=True, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + timeout
+        seen = None
+        while time.monotonic() < deadline:
+            if proc.poll() is not None:
+                pytest.fail(f"the sweep ended (exit {proc.returncode}) before it could be "
+                            f"interrupted; make its points longer\n{proc.stderr.read()}")
+            seen = done_count(out) if out.exists() else None
+            if seen is not None and 4 <= seen <= N_POINTS - 8:
+                break
+            time.sleep(0.01)
+        else:
+            pytest.fail(f"no partial progress seen within {timeout} s (last count {seen})")
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+    assert proc.returncode == -signal.SIGKILL
+    return seen
+
+
+def assert_consistent_partial(path: Path) -> int:
+    """Done points carry complete data; the others are untouched fill values. Returns #done."""
+    total = 0
+    with h5py.File(path, "r") as f:        # readable after the kill, with the normal file lock
+        assert f.attrs["kind"] == "sweep"
+    for name in group_names(path):
+        g = read_group(path, name)
+        done = g["done"].astype(bool)
+        total += int(done.sum())
+        assert (g["status"][done] == 0).all()
+        for var in ("x_max", "phidot_peak_max", "phi_mr_end", "final_state", "initial_state"):
+            assert np.isfinite(g[var][done]).all(), (name, var)
+            assert np.isnan(g[var][~done]).all(), (name, var)
+        assert (g["status"][~done] == -1).all()
+        assert (g["stick_slip"][~done] == -1).all()
+    return total
+
+
+def unreadable(path: Path) -> list[str]:
+    """The datasets of a sweep file that cannot be read back."""
+    bad = []
+    with h5py.File(path, "r") as f:
+        for name in group_names(path):
+            for var in f[name]:
+                try:
+                    f[name][var][()]
+                except OSError:
+                    bad.append(f"{name}/{var}")
+    return bad
+
+
+KNOWN_CORRUPTION = ("known bug, pinned by test_kill_just_before_a_flush_leaves_a_readable_file: "
+                    "the SIGKILL landed while a point was being written and left unreadable "
+                    "datasets ({})")
+
+
+def test_kill_and_resume_equals_an_uninterrupted_run(reference, tmp_path):
+    out = tmp_path / "sweep.h5"
+    seen = kill_midway([*SPEC, "--jobs", "2"], out, tmp_path)
+    broken = unreadable(out)
+    if broken:
+        pytest.xfail(KNOWN_CORRUPTION.format(", ".join(broken[:3]) + ", ..."))
+    done = assert_consistent_partial(out)
+    assert seen <= done < N_POINTS
+    info = cli(["info", "--json", out], cwd=tmp_path)
+    assert info.returncode == 0, info.stderr
+    assert sum(g["done"] for g in json.loads(info.stdout)["groups"]) == done
+    proc = cli([*SPEC, "--jobs", "2", "--out", out, "--resume"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert computed(proc.stderr) == N_POINTS - done          # done points are not recomputed
+    assert_same_results(reference, out)
+    assert not list(tmp_path.glob("*.part")) and not list(tmp_path.glob("*.tmp"))
+
+
+#: Runs drillsweep.cli.main(ARGS) and SIGKILLs its own process group (itself and its loky
+#: workers) just before or just after the N-th h5py flush; flush 1 is the history line the run
+#: starts with, flush k + 1 the one that ends point k.
+CRASH_SCRIPT = """\
+import os, signal, sys
+import h5py
+from drillsweep.cli import main
+
+when, n = sys.argv[1], int(sys.argv[2])
+real, count = h5py.File.flush, 0
+
+def flush(self):
+    global count
+    count += 1
+    if when == "before" and count == n:
+        os.killpg(0, signal.SIGKILL)
+    real(self)
+    if when == "after" and count == n:
+        os.killpg(0, signal.SIGKILL)
+
+h5py.File.flush = flush
+sys.exit(main(sys.argv[3:]))
+"""
+CRASH = ["length", "--wob", "5000", "--ldp", "700:860:40", "--ic", "both",
+         "--t-end", "20", "--transient", "10", "--quiet"]
+
+
+def crash(tmp_path: Path, when: str, n: int, jobs: int) -> Path:
+    script = tmp_path / "crash.py"
+    script.write_text(CRASH_SCRIPT)
+    proc = subprocess.run([sys.executable, str(script), when, str(n), *CRASH, "--jobs", str(jobs),
+                           "--out", "crash.h5"], cwd=tmp_path, start_new_session=True,
+                          capture_output=True, text=True, timeout=300, check=False)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    return tmp_path / "crash.h5"
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_kill_between_two_points_then_resume(tmp_path, monkeypatch, jobs):
+    """Killed right after point 3 was flushed: exactly 3 points are done (with one worker, the
+    first 3 of the followed line, so its resume must start from the stored state), and --resume
+    makes the file an uninterrupted run would have made."""
+    out = crash(tmp_path, "after", 4, jobs)
+    assert unreadable(out) == []
+    assert assert_consistent_partial(out) == 3
+    assert cli_inproc([*CRASH, "--jobs", "1", "--out", out.name, "--resume"], tmp_path,
+                      monkeypatch) == 0
+    assert cli_inproc([*CRASH, "--jobs", "1", "--out", "ref.h5"], tmp_path, monkeypatch) == 0
+    assert_same_results(tmp_path / "ref.h5", out)
+
+
+@pytest.mark.xfail(strict=True, reason="store.SweepFile.write_point is not crash-safe: h5py writes "
+                   "each gzip-compressed chunk to newly allocated file space when the dataset is "
+                   "closed, before the flush; killed before the flush, the on-disk chunk index "
+                   "points at reused space, many datasets of the group fail to read ('filter "
+                   "returned failure during read'), and info and --resume crash with a traceback")
+def test_kill_just_before_a_flush_leaves_a_readable_file(tmp_path, monkeypatch):
+    out = crash(tmp_path, "before", 6, 1)
+    assert unreadable(out) == []
+    done = assert_consistent_partial(out)
+    assert done in (4, 5)
+    assert cli(["info", "--json", out.name], cwd=tmp_path).returncode == 0
+    assert cli_inproc([*CRASH, "--jobs", "1", "--out", out.name, "--resume"], tmp_path,
+                      monkeypatch) == 0
+    assert cli_inproc([*CRASH, "--jobs", "1", "--out", "ref.h5"], tmp_path, monkeypatch) == 0
+    assert_same_results(tmp_path / "ref.h5", out)
+
+
+def test_resume_of_a_complete_file_computes_nothing(reference, tmp_path):
+    out = tmp_path / "ref.h5"
+    out.write_bytes(reference.read_bytes())
+    proc = cli([*SPEC, "--jobs", "1", "--out", out, "--resume"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert computed(proc.stderr) == 0
+    assert_same_results(reference, out, ignore=set())       # wall times too: nothing rewritten
+
+
+class Crash(OSError):
+    """What a full disk or a dead NFS server would raise in the middle of a write."""
+
+
+def test_a_write_interrupted_midway_leaves_the_point_not_done(tmp_path, monkeypatch):
+    """write_point writes the data, then the done mark: a failure while writing the data of a
+    point leaves that point not done (so a resume recomputes it), however far the data got."""
+    from drillsweep import sweep
+
+    real = sweep.run_point
+    calls = {"n": 0}
+
+    class Poisoned(dict):
+        """A record whose 10th read fails, i.e. part of its data is already in the file."""
+
+        reads = 0
+
+        def __getitem__(self, key):
+            self.reads += 1
+            if self.reads == 10:
+                raise Crash("simulated I/O failure")
+            return super().__getitem__(key)
+
+    def run_point(*args):
+        calls["n"] += 1
+        rec = real(*args)
+        return Poisoned(rec) if calls["n"] == 4 else rec
+
+    monkeypatch.setattr(sweep, "run_point", run_point)
+    with pytest.raises(Crash):
+        cli_inproc([*SMALL, "--out", "s.h5"], tmp_path, monkeypatch)
+    done = {name: read_group(tmp_path / "s.h5", name)["done"] for name in group_names(tmp_path / "s.h5")}
+    assert sum(int(d.sum()) for d in done.values()) == 3, done
+    monkeypatch.setattr(sweep, "run_point", real)
+    assert cli_inproc([*SMALL, "--out", "s.h5", "--resume"], tmp_path, monkeypatch) == 0
+    assert cli_inproc([*SMALL, "--out", "ref.h5"], tmp_path, monkeypatch) == 0
+    assert_same_results(tmp_path / "ref.h5", tmp_path / "s.h5")
+
+
+@pytest.fixture()
+def small_file(tmp_path, monkeypatch):
+    assert cli_inproc([*SMALL, "--out", "s.h5"], tmp_path, monkeypatch) == 0
+    path = tmp_path / "s.h5"
+    age(path)
+    return path
+
+
+@pytest.mark.parametrize("change", [
+    ["--t-end", "21"], ["--wob", "6000"], ["--ldp", "700:820:40"], ["--rtol", "1e-9"],
+    ["--set", "mu_e=0.4"], ["--ic", "restarted"], ["--ic-state", "0,0,0,1"],
+])
+def test_resume_of_another_spec_is_refused_and_the_file_keeps_its_bytes(change, small_file):
+    before = fingerprint(small_file)
+    args = with_option([*SMALL, "--out", small_file.name, "--resume"], *change)
+    line = assert_input_error(cli(args, cwd=small_file.parent))
+    assert "different spec" in line and "--overwrite" in line
+    assert fingerprint(small_file)[:2] == before[:2]
+
+
+@pytest.mark.xfail(strict=True, reason="SweepFile.open_resume opens the file r+ before comparing "
+                   "the spec hash, so a refused resume rewrites it (same bytes, new mtime)")
+def test_resume_of_another_spec_leaves_the_mtime(small_file):
+    before = fingerprint(small_file)
+    args = with_option([*SMALL, "--out", small_file.name, "--resume"], "--t-end", "21")
+    assert_input_error(cli(args, cwd=small_file.parent))
+    assert fingerprint(small_file) == before
+
+
+def test_an_existing_file_is_refused_without_resume_or_overwrite(small_file):
+    before = fingerprint(small_file)
+    for args in (SMALL, with_option(SMALL, "--jobs", "2"), with_option(SMALL, "--wob", "6000")):
+        line = assert_input_error(cli([*args, "--out", small_file.name], cwd=small_file.parent))
+        assert "already exists" in line and "--resume" in line and "--overwrite" in line
+        assert fingerprint(small_file) == before
+
+
+def test_resume_of_a_missing_file_is_refused(tmp_path):
+    assert_input_error(cli([*SMALL, "--out", "nope.h5", "--resume"], cwd=tmp_path))
+    assert not (tmp_path / "nope.h5").exists()
+
+
+def test_resume_of_a_file_that_is_not_a_sweep_is_refused(tmp_path):
+    (tmp_path / "x.h5").write_bytes(b"not hdf5 at all")
+    assert_input_error(cli([*SMALL, "--out", "x.h5", "--resume"], cwd=tmp_path))
+    assert (tmp_path / "x.h5").read_bytes() == b"not hdf5 at all"
+
+
+def test_overwrite_replaces_the_file(small_file, monkeypatch):
+    other = with_option(SMALL, "--t-end", "25")
+    assert cli_inproc([*other, "--out", small_file.name, "--overwrite"], small_file.parent,
+                      monkeypatch) == 0
+    with h5py.File(small_file, "r") as f:
+        assert f.attrs["t_end"] == 25.0
+    assert cli_inproc([*other, "--out", "fresh.h5"], small_file.parent, monkeypatch) == 0
+    assert_same_results(small_file.parent / "fresh.h5", small_file)
