@@ -165,6 +165,10 @@ class Job:
 
 def _settings_for(args: argparse.Namespace, base_settings):
     changes = integration_changes(args)
+    if "t_end" in changes and "transient" not in changes and \
+            changes["t_end"] <= args.transient_default:
+        raise InputError(f"--t-end {changes['t_end']:g} s is not beyond the default transient "
+                         f"{args.transient_default:g} s; give --transient too")
     changes.setdefault("t_end", args.t_end_default)
     changes.setdefault("transient", args.transient_default)
     if getattr(args, "max_peaks", None) is not None:
@@ -200,6 +204,8 @@ def resolve_sweep(args: argparse.Namespace, sweep: str):
     if np.any(values <= 0):
         raise InputError(f"the {'--ldp' if sweep == 'length' else '--rpm/--omega'} range must be "
                          f"positive, got values from {values.min():g}")
+    if args.wobs:                # validate the base parameters at the user's WOB, not the preset's
+        changes["F_b"] = _wobs(args, 0.0)[0]
     base, settings = resolve(args.scenario, **changes)
     settings = _settings_for(args, settings)
     return build_spec(sweep, base, settings, _wobs(args, base.F_b), values, ic=args.ic,
@@ -390,7 +396,16 @@ def cmd_attractors(args: argparse.Namespace) -> int:
 
 #: The commands a spec may name with ``sweep = ...``, and the keys each takes (beyond the common).
 _SPEC_KINDS = ("length", "frequency", "simulate", "attractors")
-_RUN_KEYS = {"jobs", "resume", "overwrite", "quiet"}
+_RUN_KEYS = {"jobs", "resume", "overwrite", "quiet", "backend", "scheduler", "shard"}
+
+
+def _known_keys(kind: str) -> set[str]:
+    """The TOML keys a spec of this kind takes: its command's long options, as key names."""
+    from .cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return {opt[2:].replace("-", "_") for action in sub.choices[kind]._actions
+            for opt in action.option_strings if opt.startswith("--") and opt != "--help"}
 
 
 def _spec_to_argv(spec: dict, source: str) -> list[str]:
@@ -399,11 +414,15 @@ def _spec_to_argv(spec: dict, source: str) -> list[str]:
     if kind not in _SPEC_KINDS:
         raise InputError(f"{source}: 'sweep' must be one of {', '.join(_SPEC_KINDS)}, got {kind!r}")
     argv = [kind]
+    known = _known_keys(kind) - _RUN_KEYS
     for key, value in spec.items():
         if key in ("sweep", "name", "description"):
             continue
         if key in _RUN_KEYS:
             raise InputError(f"{source}: {key!r} is a run option; give it to 'run', not the spec")
+        if key not in known:
+            raise InputError(f"{source}: unknown key {key!r} for a {kind} spec "
+                             f"(known: {', '.join(sorted(known))})")
         flag = "--" + key.replace("_", "-")
         if key == "set":
             if not isinstance(value, dict):
@@ -466,7 +485,37 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     specs = load_specs(args.spec, args.out_dir)
     parser = build_parser()
-    Path(args.out_dir).mkdir(parents=True, exist_ok=True) if not args.dry_run else None
+    out_dir = Path(args.out_dir)
+    made_dir = not out_dir.exists() and not args.dry_run
+    if made_dir:         # outputs are checked for writability while the jobs are resolved
+        out_dir.mkdir(parents=True)
+    try:
+        jobs = _resolve_jobs(args, specs, parser)
+    except InputError:
+        if made_dir:
+            out_dir.rmdir()   # a refused spec leaves nothing behind
+        raise
+    if args.dry_run:
+        return _dry_run(jobs)
+    worst = EXIT_OK
+    share = shard_from_text(args.shard)
+    for source, job, sub_args in jobs:
+        if share is not None and share[0] != 0 and job.kind in ("simulate", "attractors"):
+            continue                         # single runs belong to shard 0 of an array job
+        if getattr(sub_args, "skip", False):
+            print(f"run {source}: {job.out} is complete; skipped (--resume)", file=sys.stderr)
+            continue
+        print(f"run {source}: {job.describe} -> {job.out}", file=sys.stderr)
+        code = job.execute(sub_args)
+        if code == EXIT_INTERRUPTED:
+            return code
+        worst = max(worst, code)
+    return worst
+
+
+def _resolve_jobs(args: argparse.Namespace, specs: list[tuple[str, list[str]]], parser
+                  ) -> list[tuple[str, Job, argparse.Namespace]]:
+    """Every spec parsed and validated into a Job before anything runs."""
     jobs: list[tuple[str, Job, argparse.Namespace]] = []
     outs: set[str] = set()
     for source, argv in specs:
@@ -491,22 +540,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise InputError(f"{source}: output {job.out} is written by another spec too")
         outs.add(job.out)
         jobs.append((source, job, sub_args))
-    if args.dry_run:
-        return _dry_run(jobs)
-    worst = EXIT_OK
-    share = shard_from_text(args.shard)
-    for source, job, sub_args in jobs:
-        if share is not None and share[0] != 0 and job.kind in ("simulate", "attractors"):
-            continue                         # single runs belong to shard 0 of an array job
-        if getattr(sub_args, "skip", False):
-            print(f"run {source}: {job.out} is complete; skipped (--resume)", file=sys.stderr)
-            continue
-        print(f"run {source}: {job.describe} -> {job.out}", file=sys.stderr)
-        code = job.execute(sub_args)
-        if code == EXIT_INTERRUPTED:
-            return code
-        worst = max(worst, code)
-    return worst
+    return jobs
 
 
 def _job_for(args: argparse.Namespace) -> Job:

@@ -179,13 +179,30 @@ NONDETERMINISTIC = ("wall_time",)
 STATUS_MEANINGS = "not_computed ok max_steps step_too_small nonfinite"
 
 
+def _open_for_writing(path) -> h5py.File:
+    """Open read-write with HDF5's sieve buffer off, so that raw-data writes reach the operating
+    system in program order (a point's data before its done mark)."""
+    fapl = h5py.h5p.create(h5py.h5p.FILE_ACCESS)
+    fapl.set_sieve_buf_size(0)
+    fid = h5py.h5f.open(os.fsencode(str(path)), h5py.h5f.ACC_RDWR, fapl=fapl)
+    return h5py.File(fid)
+
+
 class SweepFile:
     """A preallocated sweep results file written point by point by a single process.
 
     Layout: one group per line with a coordinate dimension scale (``l_dp`` [m] or ``omega_mr``
     [rad/s]), ``peak`` and ``state`` scales, the :data:`SWEEP_VARIABLES` NaN-filled, and a
-    ``done`` mask. A point is written data first, then its done mark, then the file is flushed,
-    so a killed process leaves a readable file in which ``done`` is the truth.
+    ``done`` mask.
+
+    Crash safety: every dataset is contiguous, uncompressed and written in full when the file is
+    created, so writing a point only overwrites bytes in place — no file space is allocated and no
+    HDF5 metadata (chunk index, free-space map) changes after creation. With the sieve buffer off,
+    the point's data reach the operating system before its done mark, and the flush that follows
+    pushes HDF5's caches. A process killed at any moment (SIGKILL included) leaves a readable file
+    in which ``done`` is the truth; a point whose data were half written is simply not done.
+    (Chunked, compressed datasets are not safe so: HDF5 moves a rewritten compressed chunk to new
+    space and updates the on-disk index only at the flush.)
     """
 
     def __init__(self, path: str | os.PathLike, f: h5py.File):
@@ -209,29 +226,36 @@ class SweepFile:
             os.replace(part, path)
         finally:
             part.unlink(missing_ok=True)
-        return cls(path, h5py.File(path, "r+"))
+        return cls(path, _open_for_writing(path))
 
     @classmethod
     def open_resume(cls, path, spec_sha256: str, spec_json: str) -> SweepFile:
+        """Open a file for --resume; it is checked read-only first, so a refusal leaves it
+        untouched (mtime included)."""
         try:
-            f = h5py.File(path, "r+")
+            with h5py.File(path, "r") as f:
+                kind, old_hash = f.attrs.get("kind"), f.attrs.get("spec_sha256")
+                old_json = str(f.attrs.get("spec_json", "{}"))
+                for name, g in f.items():
+                    if isinstance(g, h5py.Group):
+                        for var in (*(v[0] for v in SWEEP_VARIABLES), "done"):
+                            g[var][()]              # every dataset must read back
         except OSError as exc:
             raise InputError(f"cannot resume {path}: {exc}") from None
-        if f.attrs.get("kind") != "sweep" or "spec_sha256" not in f.attrs:
-            f.close()
+        if kind != "sweep" or old_hash is None:
             raise InputError(f"cannot resume {path}: it is not a drillsweep sweep file")
-        if f.attrs["spec_sha256"] != spec_sha256:
-            differ = _spec_difference(str(f.attrs.get("spec_json", "{}")), spec_json)
-            f.close()
+        if old_hash != spec_sha256:
+            differ = _spec_difference(old_json, spec_json)
             raise InputError(f"cannot resume {path}: it was made from a different spec "
                              f"(differs in {differ}); use --overwrite or another --out")
-        return cls(path, f)
+        return cls(path, _open_for_writing(path))
 
     # per point
     def done(self, line: str) -> np.ndarray:
         return self._done[line].copy()
 
     def write_point(self, line: str, k: int, rec: dict[str, object]) -> None:
+        """Point k of a line: its data, then its done mark, then a flush."""
         g = self.f[line]
         for name, _dtype, extra, _fill, _u, _ln in SWEEP_VARIABLES:
             if extra is None:
@@ -295,16 +319,15 @@ def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks:
     state = g.create_dataset("state", data=np.array(STATE_NAMES, dtype=h5py.string_dtype()))
     state.attrs["long_name"] = "state variable"
     state.make_scale("state")
-    chunk = min(n, 256)
     for name, dtype, extra, fill, units, long_name in SWEEP_VARIABLES:
+        # contiguous and written in full now: later writes only overwrite bytes (SweepFile)
         if extra is None:
-            ds = g.create_dataset(name, shape=(n,), dtype=dtype, fillvalue=fill, chunks=(chunk,),
-                                  **COMPRESSION)
+            ds = g.create_dataset(name, data=np.full(n, fill, dtype=dtype), fillvalue=fill)
             attach(ds, coord)
         else:
             width = max_peaks if extra == "peak" else 4
-            ds = g.create_dataset(name, shape=(n, width), dtype=dtype, fillvalue=fill,
-                                  chunks=(min(n, 64), width), **COMPRESSION)
+            ds = g.create_dataset(name, data=np.full((n, width), fill, dtype=dtype),
+                                  fillvalue=fill)
             attach(ds, coord, peak if extra == "peak" else state)
         ds.attrs["units"] = units
         ds.attrs["long_name"] = long_name
@@ -314,8 +337,7 @@ def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks:
         if name == "status":
             ds.attrs["flag_values"] = np.array([-1, 0, 1, 2, 3], dtype="i1")
             ds.attrs["flag_meanings"] = STATUS_MEANINGS
-    done = g.create_dataset("done", shape=(n,), dtype="u1", fillvalue=0, chunks=(chunk,),
-                            **COMPRESSION)
+    done = g.create_dataset("done", data=np.zeros(n, dtype="u1"), fillvalue=0)
     done.attrs["units"] = "1"
     done.attrs["long_name"] = "point finished and written (1) or not (0)"
     attach(done, coord)
@@ -423,7 +445,7 @@ def merge_shards(paths: list[str], out: str, overwrite: bool = False) -> dict[st
     try:
         shutil.copyfile(ordered[0], tmp)
         points = 0
-        with h5py.File(tmp, "r+") as dst:
+        with _open_for_writing(tmp) as dst:
             owner = {name: np.where(dst[name]["done"][()].astype(bool), 0, -1)
                      for name in dst.keys() if isinstance(dst[name], h5py.Group)}
             for i, p in enumerate(ordered[1:], start=1):

@@ -116,17 +116,10 @@ def unreadable(path: Path) -> list[str]:
     return bad
 
 
-KNOWN_CORRUPTION = ("known bug, pinned by test_kill_just_before_a_flush_leaves_a_readable_file: "
-                    "the SIGKILL landed while a point was being written and left unreadable "
-                    "datasets ({})")
-
-
 def test_kill_and_resume_equals_an_uninterrupted_run(reference, tmp_path):
     out = tmp_path / "sweep.h5"
     seen = kill_midway([*SPEC, "--jobs", "2"], out, tmp_path)
-    broken = unreadable(out)
-    if broken:
-        pytest.xfail(KNOWN_CORRUPTION.format(", ".join(broken[:3]) + ", ..."))
+    assert unreadable(out) == []
     done = assert_consistent_partial(out)
     assert seen <= done < N_POINTS
     info = cli(["info", "--json", out], cwd=tmp_path)
@@ -190,11 +183,6 @@ def test_kill_between_two_points_then_resume(tmp_path, monkeypatch, jobs):
     assert_same_results(tmp_path / "ref.h5", out)
 
 
-@pytest.mark.xfail(strict=True, reason="store.SweepFile.write_point is not crash-safe: h5py writes "
-                   "each gzip-compressed chunk to newly allocated file space when the dataset is "
-                   "closed, before the flush; killed before the flush, the on-disk chunk index "
-                   "points at reused space, many datasets of the group fail to read ('filter "
-                   "returned failure during read'), and info and --resume crash with a traceback")
 def test_kill_just_before_a_flush_leaves_a_readable_file(tmp_path, monkeypatch):
     out = crash(tmp_path, "before", 6, 1)
     assert unreadable(out) == []
@@ -275,8 +263,6 @@ def test_resume_of_another_spec_is_refused_and_the_file_keeps_its_bytes(change, 
     assert fingerprint(small_file)[:2] == before[:2]
 
 
-@pytest.mark.xfail(strict=True, reason="SweepFile.open_resume opens the file r+ before comparing "
-                   "the spec hash, so a refused resume rewrites it (same bytes, new mtime)")
 def test_resume_of_another_spec_leaves_the_mtime(small_file):
     before = fingerprint(small_file)
     args = with_option([*SMALL, "--out", small_file.name, "--resume"], "--t-end", "21")

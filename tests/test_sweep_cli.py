@@ -135,10 +135,6 @@ def test_negative_rate_of_penetration_names_wob_and_speed(tmp_path):
     assert f"{5000 * N_PER_LBF:g}" in line and "0.10472" in line, line
 
 
-@pytest.mark.xfail(strict=True, reason="cli_sweep.resolve_sweep validates the base parameters "
-                   "(the preset's WOB, 22381.5 N) at the user's --rpm before the swept WOBs "
-                   "replace it: a length sweep at a low speed and a high WOB is refused although "
-                   "every point is valid (the frequency sweep at the same WOB and speed runs)")
 def test_length_sweep_at_low_speed_is_judged_by_its_own_wob(tmp_path):
     proc = cli(["length", "--wob", "30000", "--rpm", "1", "--ldp", "700", "--t-end", "5",
                 "--transient", "1", "--quiet", "--jobs", "1", "--out", "x.h5"], cwd=tmp_path)
@@ -173,8 +169,6 @@ def test_bad_spec_is_one_line_exit_2_and_no_file(case, tmp_path):
     assert not list(tmp_path.rglob("*.h5"))
 
 
-@pytest.mark.xfail(strict=True, reason="cli_sweep.cmd_run creates --out-dir before it validates "
-                   "the specs, so a refused run leaves an empty results directory behind")
 def test_bad_spec_creates_no_output_directory(tmp_path):
     (tmp_path / "spec.toml").write_text(SPEC_OK + "bogus = 3\n")
     assert_input_error(cli(["run", "spec.toml", "--out-dir", "results"], cwd=tmp_path))
