@@ -291,7 +291,7 @@ def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
             a["l_dp"] = spec.base.l_dp
         if ln.ic == "followed":
             a["initial_conditions"] = (
-                f"point k starts from the final state of point k-1; the first point starts from "
+                "point k starts from the final state of point k-1; the first point starts from "
                 + (f"the final state of the last point of {ln.start_after}" if ln.start_after
                    else "the initial_state attribute of the file"))
         else:

@@ -484,3 +484,40 @@ def json_list(items: list[str]) -> str:
     import json
 
     return json.dumps(items)
+
+
+# --- for notebooks --------------------------------------------------------------------------------
+
+def results_file(variable: str, default: str) -> Path:
+    """The file named by the environment variable ``variable``, else ``default`` relative to the
+    working directory or its parent (Jupyter started in the repository or in notebooks/)."""
+    given = os.environ.get(variable)
+    candidates = [Path(given)] if given else [Path.cwd() / default, Path.cwd().parent / default]
+    for path in candidates:
+        if path.is_file():
+            return path
+    raise FileNotFoundError(f"{candidates[0]} not found: set {variable} to a results file, or "
+                            "run `python -m drillsweep run sweeps/paper.toml` in the repository")
+
+
+def load_sweep(path: str | os.PathLike) -> dict:
+    """Every line of a sweep file as an ``xarray.Dataset``, in the file's order (``groups_json``).
+
+    Each is read into memory and the file closed. Two variables are added: ``ok`` (done and
+    status 0: a result) and ``amplitude`` (the highest local maximum of x in the window, or
+    ``x_max`` where the window held none, NaN where not ok). Needs xarray and h5netcdf.
+    """
+    import json
+
+    import xarray as xr
+
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("kind") != "sweep":
+            raise InputError(f"{path} is not a drillsweep sweep file")
+        names = json.loads(f.attrs["groups_json"])
+    out = {}
+    for name in names:
+        ds = xr.load_dataset(path, group=name, engine="h5netcdf")
+        ok = (ds.done == 1) & (ds.status == 0)
+        out[name] = ds.assign(ok=ok, amplitude=ds.x_peak_max.fillna(ds.x_max).where(ok))
+    return out

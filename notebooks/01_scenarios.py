@@ -33,8 +33,6 @@
 
 # %%
 import json
-import os
-from pathlib import Path
 
 import h5py
 import matplotlib.pyplot as plt
@@ -43,6 +41,7 @@ import xarray as xr
 from IPython.display import display
 
 import drillsweep
+from drillsweep.store import results_file
 from drillsweep.plot import (
     TrajectoryData,
     figure_scenario,
@@ -50,18 +49,6 @@ from drillsweep.plot import (
     plot_time_history,
     read_trajectory,
 )
-
-
-def results_file(variable: str, default: str) -> Path:
-    """The file named by $variable, else ``default`` under the repository root (the working
-    directory, or its parent when Jupyter runs in notebooks/)."""
-    given = os.environ.get(variable)
-    candidates = [Path(given)] if given else [Path.cwd() / default, Path.cwd().parent / default]
-    for path in candidates:
-        if path.is_file():
-            return path
-    raise FileNotFoundError(f"{candidates[0]} not found: set {variable} to a results file, or "
-                            "run `python -m drillsweep run sweeps/paper.toml` in the repository")
 
 
 TRAJECTORY_FILE = results_file("DRILLSWEEP_TRAJECTORY_FILE", "results/fig04.h5")

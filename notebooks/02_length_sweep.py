@@ -33,8 +33,6 @@
 
 # %%
 import json
-import os
-from pathlib import Path
 
 import h5py
 import matplotlib.pyplot as plt
@@ -43,18 +41,7 @@ import xarray as xr
 from IPython.display import display
 
 from drillsweep.plot import figure_length, plot_sweep_line, read_sweep
-
-
-def results_file(variable: str, default: str) -> Path:
-    """The file named by $variable, else ``default`` under the repository root (the working
-    directory, or its parent when Jupyter runs in notebooks/)."""
-    given = os.environ.get(variable)
-    candidates = [Path(given)] if given else [Path.cwd() / default, Path.cwd().parent / default]
-    for path in candidates:
-        if path.is_file():
-            return path
-    raise FileNotFoundError(f"{candidates[0]} not found: set {variable} to a results file, or "
-                            "run `python -m drillsweep run sweeps/paper.toml` in the repository")
+from drillsweep.store import load_sweep, results_file
 
 
 LENGTH_FILE = results_file("DRILLSWEEP_LENGTH_FILE", "results/fig09.h5")
@@ -88,13 +75,7 @@ with h5py.File(LENGTH_FILE, "r") as f:
 # maximum (a settled motion).
 
 # %%
-def load(name: str) -> xr.Dataset:
-    ds = xr.load_dataset(LENGTH_FILE, group=name, engine="h5netcdf")
-    ok = (ds.done == 1) & (ds.status == 0)
-    return ds.assign(ok=ok, amplitude=ds.x_peak_max.fillna(ds.x_max).where(ok))
-
-
-data = {name: load(name) for name in groups}
+data = load_sweep(LENGTH_FILE)       # xarray.load_dataset per group, with `ok` and `amplitude`
 by_wob: dict[float, dict[str, xr.Dataset]] = {}
 for ds in data.values():
     by_wob.setdefault(float(ds.attrs["wob_lbf"]), {})[ds.attrs["ic"]] = ds

@@ -31,29 +31,14 @@
 # %matplotlib inline
 
 # %%
-import json
-import os
-from pathlib import Path
 
-import h5py
 import matplotlib.pyplot as plt
 import numpy as np
 import xarray as xr
 from IPython.display import display
 
 from drillsweep.plot import DOWN_STYLE, UP_STYLE, figure_frequency, plot_sweep_line, read_sweep
-
-
-def results_file(variable: str, default: str) -> Path:
-    """The file named by $variable, else ``default`` under the repository root (the working
-    directory, or its parent when Jupyter runs in notebooks/)."""
-    given = os.environ.get(variable)
-    candidates = [Path(given)] if given else [Path.cwd() / default, Path.cwd().parent / default]
-    for path in candidates:
-        if path.is_file():
-            return path
-    raise FileNotFoundError(f"{candidates[0]} not found: set {variable} to a results file, or "
-                            "run `python -m drillsweep run sweeps/paper.toml` in the repository")
+from drillsweep.store import load_sweep, results_file, summarize
 
 
 FREQUENCY_FILE = results_file("DRILLSWEEP_FREQUENCY_FILE", "results/fig15.h5")
@@ -67,17 +52,14 @@ print(f"frequency-sweep file: {FREQUENCY_FILE}")
 # descending down. The down line starts from the final state of the up line's last point.
 
 # %%
-with h5py.File(FREQUENCY_FILE, "r") as f:
-    assert f.attrs["kind"] == "sweep" and f.attrs["sweep"] == "frequency", dict(f.attrs)
-    print(f.attrs["command_line"])
-    print(f"materials {f.attrs['materials']}, span {f.attrs['t_end']:g} s, "
-          f"first {f.attrs['transient']:g} s discarded")
-    groups = json.loads(f.attrs["groups_json"])
-    for name in groups:
-        g = f[name]
-        print(f"  {name:20s} WOB {g.attrs['wob_lbf']:>7.0f} lbf, {g.attrs['direction']:4s}, "
-              f"l_dp {g.attrs['l_dp']:g} m, {int(g['done'][()].sum())}/{g['done'].size} done, "
-              f"{g['rpm'][0]:g} -> {g['rpm'][-1]:g} RPM")
+summary = summarize(FREQUENCY_FILE)     # what `python -m drillsweep info` prints
+assert summary["kind"] == "sweep" and summary["sweep"] == "frequency", summary
+print(summary["command_line"])
+print(f"materials {summary['materials']}, span {summary['t_end']:g} s, "
+      f"first {summary['transient']:g} s discarded")
+for g in summary["groups"]:
+    print(f"  {g['group']:20s} WOB {g['wob_lbf']:>7.0f} lbf, {g['direction']:4s}, "
+          f"{g['done']}/{g['points']} done, omega_mr {g['first']:.3g} -> {g['last']:.3g} rad/s")
 
 # %% [markdown]
 # With xarray, each line is a Dataset over `omega_mr`. Sorting the down line by speed and
@@ -86,13 +68,7 @@ with h5py.File(FREQUENCY_FILE, "r") as f:
 # points that are not done or failed are NaN.
 
 # %%
-def load(name: str) -> xr.Dataset:
-    ds = xr.load_dataset(FREQUENCY_FILE, group=name, engine="h5netcdf")
-    ok = (ds.done == 1) & (ds.status == 0)
-    return ds.assign(ok=ok, amplitude=ds.x_peak_max.fillna(ds.x_max).where(ok))
-
-
-data = {name: load(name) for name in groups}
+data = load_sweep(FREQUENCY_FILE)     # xarray.load_dataset per group, with `ok` and `amplitude`
 pairs: dict[float, dict[str, xr.Dataset]] = {}
 for ds in data.values():
     pairs.setdefault(float(ds.attrs["wob_lbf"]), {})[ds.attrs["direction"]] = ds
