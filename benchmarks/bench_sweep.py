@@ -41,6 +41,14 @@ def run(args: list[str], cwd: str) -> float:
     return wall
 
 
+def point_seconds(path: Path) -> float:
+    """Sum of the points' own wall times in a sweep file (the compute, without start-up)."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        return float(sum(g["wall_time"][()].sum() for g in f.values()))
+
+
 def peak_rss_tree(args: list[str], cwd: str) -> tuple[float, float, float]:
     """Wall time, peak RSS of the parent, and peak of the summed RSS of parent + workers [MB]."""
     start = time.perf_counter()
@@ -94,17 +102,19 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         run(["simulate", "--scenario", "normal", "--t-end", "1", "--transient", "0"], tmp)  # cache
-        # 1. speed-up
-        n64 = "100:1360:20"                       # 64 points
+        # 1. speed-up: 64 points (the target's size) and 512 (fixed start-up costs amortised)
         span = ["--t-end", "300" if opts.quick else "1500", "--transient",
                 "250" if opts.quick else "1400"]
-        common = ["length", "--wob", "5000", "--ldp", n64, "--ic", "restarted", *span, "--quiet"]
-        w1 = run([*common, "--jobs", "1", "--out", "j1.h5"], tmp)
-        w2 = run([*common, "--jobs", "2", "--out", "j2.h5"], tmp)
-        rows.append(f"| restarted length sweep, 64 points, {span[1]} s each, `--jobs 1` | "
-                    f"{w1:.1f} s | |")
-        rows.append(f"| same, `--jobs 2` | {w2:.1f} s | speed-up **{w1 / w2:.2f}×** "
-                    "(target ≥ 1.8×) |")
+        for n in (64, 512) if not opts.quick else (64,):
+            rng = f"100:{100 + 20 * (n - 1)}:20"
+            common = ["length", "--wob", "5000", "--ldp", rng, "--ic", "restarted", *span, "--quiet"]
+            w1 = run([*common, "--jobs", "1", "--out", f"j1_{n}.h5"], tmp)
+            w2 = run([*common, "--jobs", "2", "--out", f"j2_{n}.h5"], tmp)
+            busy = point_seconds(Path(tmp) / f"j1_{n}.h5")
+            rows.append(f"| restarted length sweep, {n} points × {span[1]} s, `--jobs 1` | "
+                        f"{w1:.1f} s | compute {busy:.1f} s + start-up {w1 - busy:.1f} s |")
+            rows.append(f"| same, `--jobs 2` | {w2:.1f} s | speed-up **{w1 / w2:.2f}×** "
+                        f"(target ≥ 1.8×); compute alone would give {busy / (w2 - (w1 - busy)):.2f}× |")
         # 2. memory of a 1000-point sweep
         n1000 = "100:20080:20" if not opts.quick else "100:2080:20"
         npts = 1000 if not opts.quick else 100
