@@ -41,6 +41,17 @@ def run(args: list[str], cwd: str) -> float:
     return wall
 
 
+BASELINE_RSS = """
+def rss():
+    return int(open('/proc/self/status').read().split('VmRSS:')[1].split()[0]) / 1024
+import numba
+a = rss()
+from drillsweep.simulate import warm_up
+warm_up()
+print(f'{a:.0f} MB / {rss():.0f} MB')
+"""
+
+
 def point_seconds(path: Path) -> float:
     """Sum of the points' own wall times in a sweep file (the compute, without start-up)."""
     import h5py
@@ -124,6 +135,9 @@ def main() -> None:
         rows.append(f"| {2 * npts}-point length sweep (restarted + followed, 60 s each), peak RSS "
                     f"| parent {parent:.0f} MB, parent + workers {total:.0f} MB | "
                     "target ≤ 300 MB |")
+        base = subprocess.run([PY, "-c", BASELINE_RSS], capture_output=True, text=True).stdout
+        rows.append(f"| one process's floor: after `import numba` / after loading the kernel | "
+                    f"{base.strip()} | every worker carries it, whatever the sweep size |")
         # 3. the main job
         if not opts.quick:
             wall = run(["length", "--wob", "5000", "--quiet", "--out", "main.h5"], tmp)

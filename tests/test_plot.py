@@ -503,12 +503,11 @@ def test_cli_figure_names_match_the_library():
 def test_main_routes_plot_once_wired(tmp_path, length_file, capsys):
     parser = cli.build_parser()
     sub = next(a for a in parser._actions if a.dest == "command")
-    if "plot" not in sub.choices:
-        pytest.skip("cli.build_parser does not register cli_plot yet")
+    assert "plot" in sub.choices
     out = tmp_path / "main.png"
     assert cli.main(["plot", str(length_file), "--out", str(out)]) == 0
     assert_png(out)
-    assert cli.main(["plot", str(tmp_path / "missing.h5"), "--out", str(out)]) == 2
+    assert cli.main(["plot", str(tmp_path / "missing.h5"), "--out", str(tmp_path / "x.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and "no such file" in err[0]
 
