@@ -538,3 +538,19 @@ def load_sweep(path: str | os.PathLike) -> dict:
         ok = (ds.done == 1) & (ds.status == 0)
         out[name] = ds.assign(ok=ok, amplitude=ds.x_peak_max.fillna(ds.x_max).where(ok))
     return out
+
+
+def stretches(values: np.ndarray, mask: np.ndarray, unit: str = "") -> str:
+    """Contiguous runs of ``values`` where ``mask`` holds, as ``'a–b, c'`` (+ unit), or 'none'.
+
+    E.g. the lengths where a line stick-slips: ``stretches(ds.l_dp, ds.stick_slip == 1, "m")``.
+    """
+    values, mask = np.asarray(values), np.asarray(mask, dtype=bool)
+    idx = np.flatnonzero(mask)
+    if idx.size == 0:
+        return "none"
+    cut = np.flatnonzero(np.diff(idx) > 1)
+    starts, ends = np.r_[idx[0], idx[cut + 1]], np.r_[idx[cut], idx[-1]]
+    runs = ", ".join(f"{values[a]:g}" if a == b else f"{values[a]:g}–{values[b]:g}"
+                     for a, b in zip(starts, ends))
+    return f"{runs} {unit}".rstrip()

@@ -41,7 +41,7 @@ import xarray as xr
 from IPython.display import display
 
 from drillsweep.plot import figure_length, plot_sweep_line, read_sweep
-from drillsweep.store import load_sweep, results_file
+from drillsweep.store import load_sweep, results_file, stretches
 
 
 LENGTH_FILE = results_file("DRILLSWEEP_LENGTH_FILE", "results/fig09.h5")
@@ -88,26 +88,15 @@ print({wob: sorted(lines) for wob, lines in by_wob.items()})
 # Stretches of `l_dp` where each flag is set, per line.
 
 # %%
-def stretches(coord: np.ndarray, mask: np.ndarray) -> str:
-    """Contiguous runs of ``coord`` where ``mask`` holds, as 'a–b' (m)."""
-    idx = np.flatnonzero(mask)
-    if idx.size == 0:
-        return "none"
-    cut = np.flatnonzero(np.diff(idx) > 1)
-    starts, ends = np.r_[idx[0], idx[cut + 1]], np.r_[idx[cut], idx[-1]]
-    return ", ".join(f"{coord[a]:g}" if a == b else f"{coord[a]:g}–{coord[b]:g}"
-                     for a, b in zip(starts, ends)) + " m"
-
-
 for wob in WOBS:
     for ic, ds in by_wob[wob].items():
         l_dp, ok = ds.l_dp.values, ds.ok.values
         print(f"WOB {wob:,.0f} lbf, {ic} ({int(ok.sum())} points)")
         for flag in ("stick_slip", "bit_bounce"):
             hits = ok & (ds[flag].values == 1)
-            print(f"  {flag:10s} at {int(hits.sum()):4d} points: {stretches(l_dp, hits)}")
+            print(f"  {flag:10s} at {int(hits.sum()):4d} points: {stretches(l_dp, hits, 'm')}")
         if (ds.status > 0).any():
-            print(f"  failed at {stretches(l_dp, (ds.status > 0).values)}")
+            print(f"  failed at {stretches(l_dp, (ds.status > 0).values, 'm')}")
 
 # %% [markdown]
 # ## Restarted against followed: coexisting attractors
@@ -135,7 +124,7 @@ for wob in WOBS:
     amplitude = both & (rel > TOLERANCE)
     regimes_differ[wob] = l_dp[flags]
     print(f"WOB {wob:,.0f} lbf, {int(both.sum())} lengths computed both ways")
-    print(f"  regimes differ at {int(flags.sum())}: {stretches(l_dp, flags)}")
+    print(f"  regimes differ at {int(flags.sum())}: {stretches(l_dp, flags, 'm')}")
     print(f"  amplitudes differ by more than {TOLERANCE:.0%} at {int(amplitude.sum())}")
     print(f"  {'l_dp [m]':>9s} {'restarted [mm]':>15s} {'followed [mm]':>14s}   "
           f"restarted (ss, bb)  followed (ss, bb)")

@@ -38,7 +38,7 @@ import xarray as xr
 from IPython.display import display
 
 from drillsweep.plot import DOWN_STYLE, UP_STYLE, figure_frequency, plot_sweep_line, read_sweep
-from drillsweep.store import load_sweep, results_file, summarize
+from drillsweep.store import load_sweep, results_file, stretches, summarize
 
 
 FREQUENCY_FILE = results_file("DRILLSWEEP_FREQUENCY_FILE", "results/fig15.h5")
@@ -92,17 +92,6 @@ for wob in WOBS:
 # the string holds on to one motion past the speed where, coming down, it had another.
 
 # %%
-def stretches(values: np.ndarray, mask: np.ndarray, unit: str = "RPM") -> str:
-    """Contiguous runs of ``values`` where ``mask`` holds, as 'a–b'."""
-    idx = np.flatnonzero(mask)
-    if idx.size == 0:
-        return "none"
-    cut = np.flatnonzero(np.diff(idx) > 1)
-    starts, ends = np.r_[idx[0], idx[cut + 1]], np.r_[idx[cut], idx[-1]]
-    return ", ".join(f"{values[a]:g}" if a == b else f"{values[a]:g}–{values[b]:g}"
-                     for a, b in zip(starts, ends)) + f" {unit}"
-
-
 RELATIVE = 0.10
 gap = {}
 for wob, (up, down) in aligned.items():
@@ -118,10 +107,10 @@ for wob, (up, down) in aligned.items():
     for direction, ds in (("up", up), ("down", down)):
         for flag in ("stick_slip", "bit_bounce"):
             hits = (ds.ok & (ds[flag] == 1)).values
-            print(f"  {direction:4s} {flag:10s}: {stretches(rpm, hits)}")
-    print(f"  regimes differ at {int(flags.sum())} speeds: {stretches(rpm, flags)}")
+            print(f"  {direction:4s} {flag:10s}: {stretches(rpm, hits, 'RPM')}")
+    print(f"  regimes differ at {int(flags.sum())} speeds: {stretches(rpm, flags, 'RPM')}")
     print(f"  amplitudes differ by more than {RELATIVE:.0%} at {int(wide.sum())} speeds: "
-          f"{stretches(rpm, wide)}")
+          f"{stretches(rpm, wide, 'RPM')}")
     if both.any():
         k = int(np.nanargmax(np.where(both, diff.values, np.nan)))
         print(f"  largest |x_up - x_down| = {1e3 * diff.values[k]:.3f} mm at {rpm[k]:g} RPM "

@@ -52,7 +52,7 @@ def local_run(tmp_path_factory) -> Path:
 
 
 def test_dask_local_cluster_equals_local_run(local_run, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         r = drillsweep(*SWEEP, "--backend", "dask", "--scheduler", cluster.scheduler_address,
@@ -62,7 +62,7 @@ def test_dask_local_cluster_equals_local_run(local_run, tmp_path):
 
 
 def test_dask_scheduler_from_environment(local_run, tmp_path):
-    distributed = pytest.importorskip("distributed")
+    import distributed
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
         env = dict(os.environ, DRILLSWEEP_SCHEDULER=cluster.scheduler_address)

@@ -13,7 +13,8 @@ import h5py
 import numpy as np
 import pytest
 
-matplotlib = pytest.importorskip("matplotlib")
+import matplotlib  # noqa: E402
+
 matplotlib.use("Agg")
 
 from drillsweep import cli, cli_plot, plot

@@ -50,8 +50,7 @@ def files(tmp_path_factory):
     ("frequency", "omega_mr", "rad/s", [20.0 * math.pi / 30, 25.0 * math.pi / 30, math.pi]),
 ])
 def test_xarray_opens_every_group_with_its_coordinate(files, kind, coord, units, values):
-    xr = pytest.importorskip("xarray")
-    pytest.importorskip("h5netcdf")
+    import xarray as xr
     path = files[kind]
     names = group_names(path)
     with h5py.File(path, "r") as f:
