@@ -279,6 +279,8 @@ class Progress:
     def line(self, now: float | None = None) -> str:
         elapsed = (now or time.monotonic()) - self.start
         new = self.done - self.start_done
+        if new == 0 and self.done == self.total:
+            return f"{self.label}: all {self.total} points were already done"
         rate = new / elapsed if elapsed > 0 else 0.0
         eta = (self.total - self.done) / rate if rate > 0 else math.inf
         eta_text = f"{eta:.0f} s" if math.isfinite(eta) else "?"
