@@ -68,6 +68,9 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results_md import RESULTS, write_section as _write_results  # noqa: E402
+
 from drillsweep import _kernel as K
 from drillsweep.params import derive
 from drillsweep.presets import SCENARIOS
@@ -77,7 +80,6 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 BUILD = HERE / "_build"
 C_SOURCE = HERE / "rkf45_ref.c"
-RESULTS = HERE / "RESULTS.md"
 SECTION = "Kernel"
 PY = sys.executable
 CACHED_START_CMD = ["-m", "drillsweep", "simulate", "--scenario", "normal", "--t-end", "1",
@@ -605,16 +607,6 @@ def render(mode: Mode, args: argparse.Namespace, info: dict, rows: list[dict], s
     return "\n".join(out)
 
 
-def write_section(text: str) -> None:
-    """Replace (or append) the ``## Kernel`` section of RESULTS.md, keeping the other sections."""
-    old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
-    pattern = re.compile(rf"^## {re.escape(SECTION)}\n.*?(?=^## |\Z)", re.DOTALL | re.MULTILINE)
-    section = f"## {SECTION}\n\n{text.strip()}\n\n"
-    new = (pattern.sub(lambda _: section, old) if pattern.search(old)
-           else old.rstrip() + "\n\n" + section)
-    RESULTS.write_text(new)
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="short spans, one round (about 1 min)")
@@ -648,7 +640,7 @@ def main(argv: list[str] | None = None) -> int:
                   os.getloadavg()[0])
     print("\n" + text)
     if write:
-        write_section(text)
+        _write_results(SECTION, text)
         print(f"\nwrote the '## {SECTION}' section of {RESULTS.relative_to(ROOT)}")
     return 0
 
