@@ -199,10 +199,7 @@ class Result:
         while keeping |phi| small keeps the rtol-scaled error control on phi the same at every
         point of a branch.
         """
-        turns = math.floor(self.final_state[2] / TWO_PI)
-        state = self.final_state.copy()
-        state[2] -= turns * TWO_PI
-        return state, self.phi_mr_end - turns * TWO_PI
+        return handover(self.final_state, self.phi_mr_end)
 
     def metrics(self) -> dict[str, object]:
         """The scalar metrics as plain Python values (JSON-ready)."""
@@ -237,6 +234,15 @@ class Result:
         out["coefficients"] = self.coefficients.to_dict()
         out["settings"] = self.settings.to_dict()
         return out
+
+
+def handover(final_state: np.ndarray, phi_mr_end: float) -> tuple[np.ndarray, float]:
+    """(state, phi_mr0) for the next followed point: phi and phi_mr shifted together by whole
+    turns so that 0 <= phi < 2π (see :meth:`Result.handover`)."""
+    turns = math.floor(final_state[2] / TWO_PI)
+    state = np.array(final_state, dtype=np.float64)
+    state[2] -= turns * TWO_PI
+    return state, phi_mr_end - turns * TWO_PI
 
 
 def kernel_params(c: Coefficients, phi_mr0: float = 0.0, transition: str = "printed") -> np.ndarray:

@@ -7,6 +7,7 @@ and the root carries the provenance of :func:`drillsweep.provenance.root_attribu
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -114,8 +115,6 @@ def write_attractors(path: str | os.PathLike, results: list, scenario: str, spec
                      overwrite: bool = False) -> None:
     """Several trajectories of one parameter set from different initial states (Fig 11):
     groups ``ic0``, ``ic1``, ... each laid out like a trajectory file."""
-    import json
-
     from .provenance import root_attributes
 
     def fill(f: h5py.File) -> None:
@@ -130,15 +129,6 @@ def write_attractors(path: str | os.PathLike, results: list, scenario: str, spec
             _write_trajectory_group(g, r.trajectory)
 
     _atomic_write(path, overwrite, fill)
-
-
-def read_kind(path: str | os.PathLike) -> str:
-    """The ``kind`` attribute a drillsweep file carries at its root (trajectory, sweep)."""
-    try:
-        with h5py.File(path, "r") as f:
-            return str(f.attrs.get("kind", ""))
-    except OSError as exc:
-        raise InputError(f"cannot read {path}: {exc}") from None
 
 
 # --- sweep files ----------------------------------------------------------------------------------
@@ -361,8 +351,6 @@ def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks:
 
 
 def _spec_difference(old_json: str, new_json: str) -> str:
-    import json
-
     old, new = json.loads(old_json), json.loads(new_json)
     keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
     if "settings" in keys:
@@ -378,8 +366,6 @@ def _spec_difference(old_json: str, new_json: str) -> str:
 
 def summarize(path: str | os.PathLike) -> dict[str, object]:
     """What a results file holds: kind, groups with sizes, done/failed counts and flag counts."""
-    import json
-
     try:
         f = h5py.File(path, "r")
     except OSError as exc:
@@ -486,7 +472,7 @@ def merge_shards(paths: list[str], out: str, overwrite: bool = False) -> dict[st
                 points += own.size
             for key in ("shard_index", "shard_count"):
                 del dst.attrs[key]
-            dst.attrs["merged_from"] = json_list([str(Path(p).name) for p in ordered])
+            dst.attrs["merged_from"] = json.dumps([str(Path(p).name) for p in ordered])
             from .provenance import now_utc
 
             dst.attrs["history"] = (str(dst.attrs.get("history", "")) + f"\n{now_utc()} merged "
@@ -495,12 +481,6 @@ def merge_shards(paths: list[str], out: str, overwrite: bool = False) -> dict[st
     finally:
         tmp.unlink(missing_ok=True)
     return {"shards": count, "points": points}
-
-
-def json_list(items: list[str]) -> str:
-    import json
-
-    return json.dumps(items)
 
 
 # --- for notebooks --------------------------------------------------------------------------------
@@ -524,8 +504,6 @@ def load_sweep(path: str | os.PathLike) -> dict:
     status 0: a result) and ``amplitude`` (the highest local maximum of x in the window, or
     ``x_max`` where the window held none, NaN where not ok). Needs xarray and h5netcdf.
     """
-    import json
-
     import xarray as xr
 
     with h5py.File(path, "r") as f:

@@ -33,7 +33,7 @@ import numpy as np
 
 from .errors import InputError
 from .params import Params
-from .simulate import Result, Settings, check_state, simulate
+from .simulate import Result, Settings, check_state, handover, simulate
 from .units import N_PER_LBF, RAD_S_PER_RPM, lbf
 
 LENGTH = "length"
@@ -212,14 +212,6 @@ def run_point(params: Params, settings: Settings, state: np.ndarray, phi_mr0: fl
               ) -> dict[str, object]:
     """Simulate one point; returns its record (a failed integration is a record, not an error)."""
     return point_record(simulate(params, settings=settings, initial_state=state, phi_mr0=phi_mr0))
-
-
-def handover(final_state: np.ndarray, phi_mr_end: float) -> tuple[np.ndarray, float]:
-    """Initial state and table angle for the next followed point (see Result.handover)."""
-    turns = math.floor(final_state[2] / (2.0 * math.pi))
-    state = np.array(final_state, dtype=np.float64)
-    state[2] -= turns * 2.0 * math.pi
-    return state, phi_mr_end - turns * 2.0 * math.pi
 
 
 # --- scheduling -----------------------------------------------------------------------------------
