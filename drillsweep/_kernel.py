@@ -185,6 +185,90 @@ def rhs(t, x, x_dot, phi, phi_dot, p):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def friction_slope(phi_dot, mu_e, mu_d, tau, eps):
+    """df/dphi_dot of Eq 12's smoothed friction coefficient (continuous: the |phi_dot| factor
+    multiplies atan(eps phi_dot), which vanishes at phi_dot = 0; MODEL-NOTES §6)."""
+    a = abs(phi_dot)
+    den = 1.0 + tau * a
+    shape = (mu_e - mu_d) / den + mu_d
+    sgn = 1.0 if phi_dot > 0.0 else (-1.0 if phi_dot < 0.0 else 0.0)
+    return TWO_OVER_PI * (eps / (1.0 + (eps * phi_dot) ** 2) * shape
+                          - math.atan(eps * phi_dot) * (mu_e - mu_d) * tau * sgn / (den * den))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def jacobian(t, x, x_dot, phi, phi_dot, p):
+    """The nonzero entries of the Jacobian of :func:`rhs`, and its explicit time derivative.
+
+    With y = (x, x_dot, phi, phi_dot) the matrix df/dy is::
+
+        [ 0    1    0    0   ]
+        [ j10  j11  j12  j13 ]      j1* = d x_ddot / dy   (Eq 7 with F_c of Eqs 13-15)
+        [ 0    0    0    1   ]
+        [ j30  0    j32  j33 ]      j3* = d phi_ddot / dy (Eq 8 with T_b of Eqs 13-15)
+
+    and df/dt = (0, 0, 0, ft3) with ft3 = k_t omega_mr / I_t (the table angle phi_mr = omega_mr t).
+    Piecewise as :func:`contact`: zero contact derivatives for g <= -eta (Eq 14), the full ones
+    for g >= eta (Eq 13), the transition band's for |g| < eta (Eq 15, printed or continuous).
+    Returns (j10, j11, j12, j13, j30, j32, j33, ft3).
+    """
+    inv_m = p[P_INV_M_A]
+    inv_i = p[P_INV_I_T]
+    eta = p[P_ETA]
+    n_b = p[P_N_B]
+    g = x - p[P_S_0] * math.sin(n_b * phi)
+    dg_dphi = -p[P_S_0] * n_b * math.cos(n_b * phi)
+    dfor_dg = 0.0    # dF_c/dg
+    dtor_dg = 0.0    # dT_b/dg at fixed phi_dot
+    dtor_dpd = 0.0   # dT_b/dphi_dot at fixed g
+    if g > -eta:
+        k_c = p[P_K_C]
+        arm = p[P_FRIC_ARM]
+        cut = p[P_CUT]
+        f = friction(phi_dot, p[P_MU_E], p[P_MU_D], p[P_TAU], p[P_EPS])
+        df = friction_slope(phi_dot, p[P_MU_E], p[P_MU_D], p[P_TAU], p[P_EPS])
+        if g >= eta:                                     # Eq 13: F = k_c g, T = F (arm f + cut)
+            dfor_dg = k_c
+            dtor_dg = k_c * (arm * f + cut)
+            dtor_dpd = k_c * g * arm * df
+        elif p[P_CONTINUOUS] != 0.0:                     # continuous band: T = F (arm f + cut)
+            dfor_dg = 0.5 * k_c
+            dtor_dg = 0.5 * k_c * (arm * f + cut)
+            dtor_dpd = 0.5 * k_c * (g + eta) * arm * df
+        else:                                            # Eq 15 as printed
+            dfor_dg = 0.5 * k_c
+            dtor_dg = 0.5 * k_c * cut
+            dtor_dpd = k_c * arm * eta * df
+    j10 = (-p[P_K_A] - dfor_dg) * inv_m
+    j11 = -p[P_C_A] * inv_m
+    j12 = -dfor_dg * dg_dphi * inv_m
+    j13 = 0.0
+    j30 = -dtor_dg * inv_i
+    j32 = (-p[P_K_T] - dtor_dg * dg_dphi) * inv_i
+    j33 = (-p[P_C_T] - dtor_dpd) * inv_i
+    ft3 = p[P_K_T] * p[P_OMEGA] * inv_i
+    return j10, j11, j12, j13, j30, j32, j33, ft3
+
+
+@njit(cache=True, error_model="numpy")
+def jacobian_matrix(t, y, p, out):
+    """df/dy of :func:`rhs` as a full 4x4 matrix into ``out``; returns df/dt's last entry.
+
+    For tests and for external solvers (SciPy's LSODA, Radau, BDF); the steppers use
+    :func:`jacobian`'s scalars directly.
+    """
+    j10, j11, j12, j13, j30, j32, j33, ft3 = jacobian(t, y[0], y[1], y[2], y[3], p)
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = 0.0
+    out[0, 1] = 1.0
+    out[1, 0], out[1, 1], out[1, 2], out[1, 3] = j10, j11, j12, j13
+    out[2, 3] = 1.0
+    out[3, 0], out[3, 2], out[3, 3] = j30, j32, j33
+    return ft3
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def rkf45_attempt(t, y0, y1, y2, y3, k10, k11, k12, k13, h, p):
     """One RKF45 attempt from (t, y) with k1 = f(t, y) already known.
 
