@@ -146,11 +146,19 @@ def add_integration_options(p: argparse.ArgumentParser) -> None:
                    help="|phi_dot| below this counts as stuck [rad/s] (1e-3 = 10/eps)")
     p.add_argument("--transition", choices=("printed", "continuous"), default=None,
                    help="transition-band torque: Eq. 15 as printed, or continuous (MODEL-NOTES §3)")
+    p.add_argument("--method", choices=tuple(_methods()), default=None,
+                   help="stepper (default rkf45, the paper's; see the README for which to choose)")
+
+
+def _methods() -> tuple[str, ...]:
+    """The stepper names, without importing numba (``--help`` stays instant)."""
+    return ("rkf45", "rodas", "auto")
 
 
 def integration_changes(args: argparse.Namespace) -> dict[str, object]:
     changes: dict[str, object] = {}
-    for name in ("t_end", "transient", "rtol", "atol", "max_step", "stick_threshold", "transition"):
+    for name in ("t_end", "transient", "rtol", "atol", "max_step", "stick_threshold", "transition",
+                 "method"):
         value = getattr(args, name, None)
         if value is not None:
             changes[name] = value

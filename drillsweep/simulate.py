@@ -21,6 +21,9 @@ from .params import Coefficients, Params, derive
 from .presets import scenario as get_scenario
 
 STATE_NAMES = ("x", "x_dot", "phi", "phi_dot")
+
+#: The steppers by name, as ``Settings.method`` and ``--method`` take them, and their kernel codes.
+METHODS: dict[str, int] = {"rkf45": K.METHOD_RKF45}
 TWO_PI = 2.0 * math.pi
 
 
@@ -94,8 +97,8 @@ class Settings:
                 raise InputError(f"{name} must be a positive integer, got {v!r}")
         if self.transition not in ("printed", "continuous"):
             raise InputError(f"transition must be 'printed' or 'continuous', got {self.transition!r}")
-        if self.method != "rkf45":
-            raise InputError(f"unknown method {self.method!r} (known: rkf45)")
+        if self.method not in METHODS:
+            raise InputError(f"unknown method {self.method!r} (known: {', '.join(METHODS)})")
 
     def resolved(self, params: Params) -> Settings:
         """These settings with the stick threshold made explicit (10/eps when None)."""
@@ -350,7 +353,7 @@ def simulate(model: str | Params = "normal", *, settings: Settings | None = None
     peaks_pd = np.full(settings.max_peaks, np.nan)
     y_final = np.empty(4)
     start = time.perf_counter()
-    code = K.integrate(K.METHOD_RKF45, p, y0, float(settings.t_end), float(settings.transient),
+    code = K.integrate(METHODS[settings.method], p, y0, float(settings.t_end), float(settings.transient),
                        float(settings.rtol), float(settings.atol), float(settings.max_step), 0.0,
                        settings.max_steps, float(settings.stick_threshold), obs, peaks_x, peaks_pd,
                        y_final, float(sample_from), float(sample_dt or 0.0), samples)
