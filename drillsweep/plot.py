@@ -183,10 +183,37 @@ class TrajectoryData:
             return str(self.attrs["label"])
         return describe_state(self.initial_state)
 
+    @classmethod
+    def from_result(cls, result, scenario: str | None = None, label: str = "") -> TrajectoryData:
+        """An in-memory :class:`~drillsweep.simulate.Result` as a figure's source, with the same
+        attributes ``simulate --save`` writes (no file needed). The result must carry a
+        trajectory: ``simulate(..., sample_dt=1e-3)``."""
+        from .store import trajectory_attrs
+
+        if result.trajectory is None:
+            raise InputError("this Result has no trajectory to plot; simulate it with "
+                             "sample_dt=... (e.g. 1e-3 s)")
+        name = scenario if scenario is not None else (result.scenario or "custom parameters")
+        attrs = trajectory_attrs(result, name)
+        if label:
+            attrs["label"] = label
+        return cls(**result.trajectory.columns(), attrs=attrs, source=f"in-memory result ({name})")
+
     def window(self, tlim: tuple[float, float] | None = None) -> np.ndarray:
         """Boolean mask of the samples in ``tlim`` (default: the analysis window t >= transient)."""
         lo, hi = tlim if tlim is not None else (self.transient, math.inf)
         return (self.t >= lo) & (self.t <= hi)
+
+
+def _as_trajectory(source) -> TrajectoryData | None:
+    """A TrajectoryData from one already in memory (itself, or a simulate Result); else None."""
+    from .simulate import Result
+
+    if isinstance(source, TrajectoryData):
+        return source
+    if isinstance(source, Result):
+        return TrajectoryData.from_result(source)
+    return None
 
 
 def describe_state(state: Sequence[float]) -> str:
@@ -926,13 +953,16 @@ def figure_scenario(source, group: str = "/", *, tlim: tuple[float, float] | Non
                     fig=None):
     """Figs 2-8 for one trajectory: phase portraits on top, time histories below.
 
+    ``source``: a trajectory file (``simulate --save``), a :class:`TrajectoryData`, or a simulate
+    ``Result`` with a trajectory (``simulate(..., sample_dt=1e-3)``), drawn without a file.
+
     Top row: (a) axial phase portrait x-x_dot, (b) torsional phi_mr - phi vs phi_dot, over the
     analysis window t >= transient. Below, left (axial): x with ±s_0, x_dot, and the
     penetration g = x - s_0 sin(n_b phi) (contact for g > 0, bit-bounce where g < 0); right
     (torsional): phi and phi_mr, phi_mr - phi, phi_dot. ``tlim`` = (t0, t1) [s] limits the time
     histories (default: the analysis window).
     """
-    traj = source if isinstance(source, TrajectoryData) else read_trajectory(source, group)
+    traj = _as_trajectory(source) or read_trajectory(source, group)
     tlim = _check_xlim(tlim)
     if not traj.window().any():
         raise InputError(f"{traj.source} has no samples in the analysis window "
@@ -975,16 +1005,19 @@ def figure_attractors(sources, groups: Sequence[str] | None = None, *, overlay: 
 
     Args:
         sources: an attractors file (runs in groups ``ic0``, ``ic1``, ...), one or more
-            trajectory files, or a list of :class:`TrajectoryData`.
+            trajectory files, or in memory: a :class:`TrajectoryData` or simulate ``Result``
+            (with a trajectory), or a list of them.
         groups: runs of an attractors file to draw (default all).
         overlay: draw all runs in one row of two panels, one colour per run, instead of one row
             per run.
     """
-    if isinstance(sources, TrajectoryData):
-        runs = [sources]
-    elif isinstance(sources, (list, tuple)) and sources and all(
-            isinstance(s, TrajectoryData) for s in sources):
-        runs = list(sources)
+    one = _as_trajectory(sources)
+    many = ([_as_trajectory(s) for s in sources] if isinstance(sources, (list, tuple)) and sources
+            else [])
+    if one is not None:
+        runs = [one]
+    elif many and all(r is not None for r in many):
+        runs = many
     else:
         runs = read_runs(sources, groups)
     nrows = 1 if overlay else len(runs)

@@ -184,6 +184,7 @@ class Result:
     h_max: float
     wall_time: float
     trajectory: Trajectory | None = field(default=None, repr=False)
+    scenario: str = ""   # the preset it started from ("" when given Params)
 
     @property
     def ok(self) -> bool:
@@ -359,8 +360,9 @@ def simulate(model: str | Params = "normal", *, settings: Settings | None = None
                        y_final, float(sample_from), float(sample_dt or 0.0), samples)
     wall = time.perf_counter() - start
     trajectory = _trajectory(samples, sample_from, sample_dt, coeffs, phi_mr0) if sample_dt else None
-    return _result(params, coeffs, settings, y0, phi_mr0, Status(code), obs, peaks_x, peaks_pd,
-                   y_final, wall, trajectory)
+    result = _result(params, coeffs, settings, y0, phi_mr0, Status(code), obs, peaks_x, peaks_pd,
+                     y_final, wall, trajectory)
+    return replace(result, scenario=model) if isinstance(model, str) else result
 
 
 def _ordered_peaks(buf: np.ndarray, count: int) -> np.ndarray:

@@ -55,7 +55,7 @@ def attach(ds: h5py.Dataset, *scales: h5py.Dataset) -> None:
         ds.dims[axis].attach_scale(scale)
 
 
-def _trajectory_attrs(result, scenario: str) -> dict[str, object]:
+def trajectory_attrs(result, scenario: str) -> dict[str, object]:
     """What a trajectory (group) records of how it was made."""
     from .provenance import canonical_json
 
@@ -105,7 +105,7 @@ def write_trajectory(path: str | os.PathLike, result, scenario: str, spec: dict,
 
     def fill(f: h5py.File) -> None:
         set_attrs(f, root_attributes(spec, f"drillsweep simulate --scenario {scenario}"))
-        set_attrs(f, _trajectory_attrs(result, scenario))
+        set_attrs(f, trajectory_attrs(result, scenario))
         _write_trajectory_group(f, result.trajectory)
 
     _atomic_write(path, overwrite, fill)
@@ -119,12 +119,12 @@ def write_attractors(path: str | os.PathLike, results: list, scenario: str, spec
 
     def fill(f: h5py.File) -> None:
         set_attrs(f, root_attributes(spec, f"drillsweep attractors --scenario {scenario}"))
-        set_attrs(f, _trajectory_attrs(results[0], scenario))
+        set_attrs(f, trajectory_attrs(results[0], scenario))
         f.attrs["kind"] = "attractors"
         f.attrs["groups_json"] = json.dumps([f"ic{i}" for i in range(len(results))])
         for i, r in enumerate(results):
             g = f.create_group(f"ic{i}")
-            set_attrs(g, _trajectory_attrs(r, scenario))
+            set_attrs(g, trajectory_attrs(r, scenario))
             g.attrs["label"] = "initial state (" + ", ".join(f"{v:g}" for v in r.initial_state) + ")"
             _write_trajectory_group(g, r.trajectory)
 

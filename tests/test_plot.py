@@ -521,3 +521,25 @@ def test_importing_plot_does_not_import_matplotlib():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)
     assert done.stdout.strip() == "False"
+
+
+def test_scenario_and_attractors_figures_from_in_memory_results():
+    """A simulate Result with a trajectory plots without a file, and draws the same data as the
+    file simulate --save writes of it."""
+    import drillsweep
+
+    r = drillsweep.simulate("stick-slip", t_end=6.0, transient=3.0, sample_dt=0.01)
+    fig = plot.figure_scenario(r)
+    traj = plot.TrajectoryData.from_result(r)
+    assert traj.attrs["scenario"] == "stick-slip" and traj.transient == 3.0
+    np.testing.assert_array_equal(traj.phi_dot, r.trajectory.phi_dot)
+    axial = fig.axes[0].lines[0]
+    window = r.trajectory.t >= 3.0
+    np.testing.assert_array_equal(axial.get_xdata(), r.trajectory.x[window] * 1e3)
+    assert "stick-slip" in fig._suptitle.get_text()
+    other = drillsweep.simulate("stick-slip", t_end=6.0, transient=3.0, sample_dt=0.01,
+                                initial_state=(0.0, 0.003, 0.0, 0.0))
+    fig2 = plot.figure_attractors([r, other], overlay=True)
+    assert len(fig2.axes) == 2
+    with pytest.raises(InputError, match="no trajectory"):
+        plot.figure_scenario(drillsweep.simulate("stick-slip", t_end=1.0, transient=0.0))
