@@ -23,7 +23,9 @@ from .presets import scenario as get_scenario
 STATE_NAMES = ("x", "x_dot", "phi", "phi_dot")
 
 #: The steppers by name, as ``Settings.method`` and ``--method`` take them, and their kernel codes.
-METHODS: dict[str, int] = {"rkf45": K.METHOD_RKF45}
+#: rkf45: explicit Runge-Kutta-Fehlberg 4(5); rodas: the linearly implicit, L-stable Rodas5P;
+#: auto: RKF45 while the problem is not stiff, Rodas5P while the bit sticks (docs/MODEL.md, Steppers).
+METHODS: dict[str, int] = {"rkf45": K.METHOD_RKF45, "rodas": K.METHOD_RODAS, "auto": K.METHOD_AUTO}
 TWO_PI = 2.0 * math.pi
 
 
@@ -38,6 +40,7 @@ class Status(enum.IntEnum):
     MAX_STEPS = K.STATUS_MAX_STEPS
     STEP_TOO_SMALL = K.STATUS_STEP_TOO_SMALL
     NONFINITE = K.STATUS_NONFINITE
+    SINGULAR = K.STATUS_SINGULAR
 
     @property
     def message(self) -> str:
@@ -47,6 +50,8 @@ class Status(enum.IntEnum):
             Status.STEP_TOO_SMALL: "step size fell below round-off; the problem may be too stiff "
                                    "for these tolerances",
             Status.NONFINITE: "the state became infinite or NaN",
+            Status.SINGULAR: "the Rosenbrock matrix I/(h gamma) - J became singular; try "
+                             "method='rkf45' or a smaller max_step",
         }[self]
 
 
@@ -57,14 +62,15 @@ class Settings:
     Attributes:
         t_end: end of the simulated span [s] (the start is always t = 0).
         transient: start of the analysis window [s]; observers see t >= transient.
-        rtol, atol: relative and absolute error tolerances of the RKF45 controller.
+        rtol, atol: relative and absolute error tolerances of the step-size controller.
         max_step: largest step [s]; keeps observers from stepping over short events.
         max_steps: budget of step attempts (accepted + rejected).
         stick_threshold: |phi_dot| below this counts as stuck [rad/s]; None means 10/eps, ten
             times the friction smoothing width (1e-3 rad/s for Table 1; MODEL-NOTES §4).
         transition: ``"printed"`` (Eq. 15 as printed) or ``"continuous"`` (MODEL-NOTES §3).
         max_peaks: how many of the last peaks of x and phi_dot are kept.
-        method: the stepper; ``"rkf45"``.
+        method: the stepper: ``"rkf45"`` (explicit), ``"rodas"`` (Rodas5P, linearly implicit) or
+            ``"auto"`` (RKF45 while not stiff, Rodas5P while the bit sticks); see docs/MODEL.md.
     """
 
     t_end: float = 300.0
@@ -180,6 +186,8 @@ class Result:
     steps: int
     rejected_steps: int
     rhs_evals: int
+    rosenbrock_steps: int    # accepted steps taken by Rodas5P (all for "rodas", none for "rkf45")
+    switches: int            # explicit <-> Rosenbrock switches ("auto")
     h_min: float
     h_max: float
     wall_time: float
@@ -222,6 +230,7 @@ class Result:
             "x_peak_max": self.x_peak_max, "phidot_peak_max": self.phidot_peak_max,
             "n_peaks_x": self.n_peaks_x, "n_peaks_phidot": self.n_peaks_phidot,
             "steps": self.steps, "rejected_steps": self.rejected_steps,
+            "rosenbrock_steps": self.rosenbrock_steps, "switches": self.switches,
             "rhs_evals": self.rhs_evals, "h_min": self.h_min, "h_max": self.h_max,
             "wall_time": self.wall_time,
             "initial_state": list(self.initial_state), "phi_mr0": self.phi_mr0,
@@ -399,7 +408,8 @@ def _result(params, coeffs, settings, y0, phi_mr0, status, obs, peaks_x, peaks_p
         peaks_phidot=_ordered_peaks(peaks_pd, int(obs[K.O_N_PEAKS_PD])),
         final_state=y_final.copy(), phi_mr_end=float(phi_mr0 + coeffs.omega_mr * t_reached),
         steps=int(obs[K.O_N_ACCEPTED]), rejected_steps=int(obs[K.O_N_REJECTED]),
-        rhs_evals=int(obs[K.O_N_RHS]), h_min=_finite_or_nan(obs[K.O_H_MIN]),
+        rhs_evals=int(obs[K.O_N_RHS]), rosenbrock_steps=int(obs[K.O_N_ROSENBROCK]),
+        switches=int(obs[K.O_N_SWITCHES]), h_min=_finite_or_nan(obs[K.O_H_MIN]),
         h_max=_finite_or_nan(obs[K.O_H_MAX]), wall_time=wall, trajectory=trajectory,
     )
 
