@@ -158,3 +158,69 @@ def derive(p):
         "omega_t": math.sqrt(k_t / I_t), "omega_a": math.sqrt((k_a + p.k_c) / m_a),
         "r_h": r_h, "P": P, "delta_c": delta_c, "cut": p.zeta * math.sqrt(r_h * delta_c),
     }
+
+
+# --- Rodas5P (Steinebach 2023, BIT 63:27), Hairer's transformed form --------------------------
+# The numbers as published with OrdinaryDiffEq.jl's Rodas5P tableau: the stage matrix a (strictly
+# lower, row i lists a_i1 .. a_i,i-1), the C matrix (same layout), the nodes c, the weights
+# gamma_i of h df/dt, and gamma. Stiffly accurate: the solution weights are the last row of a
+# followed by 1, the embedded solution's are the last row of a followed by 0.
+RODAS5P_GAMMA = 0.21193756319429014
+RODAS5P_A = [
+    [],
+    [3.0],
+    [2.849394379747939, 0.45842242204463923],
+    [-6.954028509809101, 2.489845061869568, -10.358996098473584],
+    [2.8029986275628964, 0.5072464736228206, -0.3988312541770524, -0.04721187230404641],
+    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
+     0.030198172008377946],
+    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
+     0.030198172008377946, 1.0],
+    [-7.502846399306121, 2.561846144803919, -11.627539656261098, -0.18268767659942256,
+     0.030198172008377946, 1.0, 1.0],
+]
+RODAS5P_C = [
+    [],
+    [-14.155112264123755],
+    [-17.97296035885952, -2.859693295451294],
+    [147.12150275711716, -1.41221402718213, 71.68940251302358],
+    [165.43517024871676, -0.4592823456491126, 42.90938336958603, -5.961986721573306],
+    [24.854864614690072, -3.0009227002832186, 47.4931110020768, 5.5814197821558125,
+     -0.6610691825249471],
+    [30.91273214028599, -3.1208243349937974, 77.79954646070892, 34.28646028294783,
+     -19.097331116725623, -28.087943162872662],
+    [37.80277123390563, -3.2571969029072276, 112.26918849496327, 66.9347231244047,
+     -40.06618937091002, -54.66780262877968, -9.48861652309627],
+]
+RODAS5P_NODES = [0.0, 0.6358126895828704, 0.4095798393397535, 0.9769306725060716,
+                 0.4288403609558664, 1.0, 1.0, 1.0]
+RODAS5P_GAMMAS = [0.21193756319429014, -0.42387512638858027, -0.3384627126235924,
+                  1.8046452872882734, 2.325825639765069, 0.0, 0.0, 0.0]
+RODAS5P_M = RODAS5P_A[-1] + [1.0]
+RODAS5P_MH = RODAS5P_A[-1] + [0.0]
+
+
+def rosenbrock_step(f, jac, dfdt, t, y, h):
+    """One Rodas5P step of y' = f(t, y), straight from Hairer-Wanner II, Eq. IV.7.25:
+
+        (I/(h gamma) - J) k_i = f(t + c_i h, y + sum_j a_ij k_j) + sum_j (C_ij / h) k_j
+                                + h gamma_i df/dt,      y_new = y + sum_i m_i k_i,
+
+    with J = jac(t, y) and df/dt = dfdt(t, y), each system solved by numpy.linalg.solve.
+    Returns (y_new, y_embedded).
+    """
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    J = np.asarray(jac(t, y), dtype=float).reshape(n, n)
+    ft = np.asarray(dfdt(t, y), dtype=float)
+    M = np.eye(n) / (h * RODAS5P_GAMMA) - J
+    k = []
+    for i in range(len(RODAS5P_NODES)):
+        u = y + sum((a * kj for a, kj in zip(RODAS5P_A[i], k)), np.zeros(n))
+        r = np.asarray(f(t + RODAS5P_NODES[i] * h, u), dtype=float)
+        r = r + sum((c / h * kj for c, kj in zip(RODAS5P_C[i], k)), np.zeros(n))
+        r = r + h * RODAS5P_GAMMAS[i] * ft
+        k.append(np.linalg.solve(M, r))
+    y_new = y + sum(m * kj for m, kj in zip(RODAS5P_M, k))
+    y_emb = y + sum(m * kj for m, kj in zip(RODAS5P_MH, k))
+    return y_new, y_emb

@@ -14,6 +14,8 @@ stick, the first slip and the second stick.
 
 from __future__ import annotations
 
+import functools
+
 import naive
 import numpy as np
 import pytest
@@ -40,8 +42,10 @@ CASES = [
 ]
 
 
+@functools.cache
 def reference(name, transition, t_end):
-    """SciPy DOP853 on the naive right-hand side from a zero start."""
+    """SciPy DOP853 on the naive right-hand side from a zero start (cached: tests/test_rosenbrock.py
+    checks the other steppers against the same solutions)."""
     c = derive(scenario(name).params)
     continuous = transition == "continuous"
     sol = solve_ivp(lambda t, y: naive.rhs(t, y, c, 0.0, continuous), (0.0, t_end), np.zeros(4),
