@@ -917,16 +917,16 @@ def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, 
             d0[c] = d1[c]
         have_jac = False
         if method == METHOD_AUTO:   # stiffness from the Jacobian at the new point (docstring)
-            if stiff or h < h_max:   # an explicit step at the cap gains nothing from switching
+            far = False
+            if stiff:   # the next attempt's Jacobian, and |lambda| from it
                 j10, j11, j12, j13, j30, j32, j33, ft3 = jacobian(t, s0[0], s0[1], s0[2], s0[3], p)
                 have_jac = True
-                h_lambda = h * abs(j33)
-                if (h_lambda < AUTO_STIFF_EXIT) if stiff else (h_lambda > AUTO_STIFF_ENTER):
-                    streak += 1
-                else:
-                    streak = 0
-            else:
-                streak = 0
+                far = h * abs(j33) < AUTO_STIFF_EXIT
+            elif h < h_max:   # (an explicit step at the cap gains nothing from switching)
+                # only J33 is kept, so the compiler drops the rest of the Jacobian here
+                _, _, _, _, _, _, lam, _ = jacobian(t, s0[0], s0[1], s0[2], s0[3], p)
+                far = h * abs(lam) > AUTO_STIFF_ENTER
+            streak = streak + 1 if far else 0
             if streak >= AUTO_N_SWITCH:
                 stiff = not stiff
                 exponent = RP_ERR_EXPONENT if stiff else ERR_EXPONENT
