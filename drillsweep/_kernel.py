@@ -72,6 +72,8 @@ STATUS_NONFINITE = 3        # the state or its derivative became inf/NaN
 METHOD_RKF45 = 0
 
 # --- observer vector layout (float64[N_OBS]) ----------------------------------------------------
+# Everything over the window is taken on the cubic Hermite dense output of each accepted step
+# (from the end values and slopes), not only at the step ends: see observe().
 O_X_MAX = 0          # max x over the window [m] (local maxima refined)
 O_X_MIN = 1          # min x [m]
 O_XD_MAX = 2         # max x_dot [m/s]
@@ -81,10 +83,10 @@ O_PD_MIN = 5         # min phi_dot [rad/s]
 O_TW_MAX = 6         # max twist phi_mr - phi [rad]
 O_TW_MIN = 7         # min twist [rad]
 O_TW_INT = 8         # integral of twist over the window [rad·s]
-O_STICK_TIME = 9     # time with |phi_dot| < stick threshold [s]
-O_LOSS_TIME = 10     # time with g < -eta (no contact) [s]
-O_STICK_FLAG = 11    # 1 if |phi_dot| < threshold at some accepted step of the window
-O_BOUNCE_FLAG = 12   # 1 if g < -eta at some accepted step of the window
+O_STICK_TIME = 9     # time with |phi_dot| < stick threshold [s] (measured on the dense output)
+O_LOSS_TIME = 10     # time with g < -eta (no contact) [s] (measured on the dense output)
+O_STICK_FLAG = 11    # 1 if |phi_dot| < threshold at some time of the window (dense output)
+O_BOUNCE_FLAG = 12   # 1 if g < -eta at some time of the window (dense output)
 O_N_ACCEPTED = 13    # accepted steps (whole span)
 O_N_REJECTED = 14    # rejected step attempts (whole span)
 O_N_PEAKS_X = 15     # local maxima of x found in the window (all, not only the stored ones)
@@ -96,7 +98,11 @@ O_T_FINAL = 20       # time reached [s]
 O_H_MIN = 21         # smallest accepted step [s]
 O_H_MAX = 22         # largest accepted step [s]
 O_N_RHS = 23         # right-hand-side evaluations
-N_OBS = 24
+O_G_MIN = 24         # min of the gap g = x - s_0 sin(n_b phi) over the window [m]
+O_G_MAX = 25         # max of the gap g [m]
+O_N_STICK = 26       # stick episodes: maximal stretches of |phi_dot| < threshold meeting the window
+O_N_LOSS = 27        # contact-loss episodes: maximal stretches of g < -eta meeting the window
+N_OBS = 28
 
 # --- Runge-Kutta-Fehlberg 4(5) tableau (Fehlberg 1969, Table III) -------------------------------
 C2 = 1.0 / 4.0
@@ -146,6 +152,8 @@ FAC_MIN = 0.2         # largest decrease of h in one go
 FAC_MAX = 5.0         # largest increase of h in one go
 ERR_EXPONENT = -0.2   # -1/(q+1) with q = 4, the order of the error estimate's lower solution
 TWO_OVER_PI = 2.0 / math.pi
+HALF_PI = 0.5 * math.pi
+TWO_PI = 2.0 * math.pi
 UNIT_ROUNDOFF = 2.220446049250313e-16
 
 
@@ -293,90 +301,436 @@ def _extrema(obs, x, x_dot, phi_dot, twist):
     obs[O_TW_MIN] = min(obs[O_TW_MIN], twist)
 
 
-@njit(cache=True, error_model="numpy")
-def _slope_extremum(t0, h, t_transient, a, da, b, db):
-    """Interior extremum of one component over the step [t0, t0 + h], if inside the window.
+# --- observers on the dense output --------------------------------------------------------------
+# Within an accepted step [t0, t0 + h] every component is the cubic Hermite interpolant H(theta),
+# theta = (t - t0)/h in [0, 1], from its end values and slopes (the dense output; a Rosenbrock
+# stepper that provides the same end data reuses observe() unchanged). The observers are exact on
+# it: extrema from the roots of the quadratic H', stick time from the roots of H = +-threshold.
+# The gap g(theta) = X(theta) - s_0 sin(n_b PHI(theta)), with X and PHI the interpolants of x and
+# phi, is not a polynomial; see _gap_scan for how its extrema and level crossings are found.
 
-    a, b: the component's values at both ends; da, db: its slopes. A slope sign change means an
-    interior extremum, located on the cubic Hermite interpolant. Returns (kind, value): kind 1 for
-    a maximum, -1 for a minimum, 0 for none (or one before t_transient).
+ROOT_ITERATIONS = 60   # safeguarded Newton: bisection alone would shrink [0, 1] to 1e-18
+ROOT_TOL = 1e-14       # a root in theta is accepted when the Newton update is below this
+GAP_PIECE = 0.25 * math.pi   # largest advance of n_b phi on one piece of the gap scan [rad]
+GAP_MAX_PIECES = 100_000     # bound on the pieces of one step (only with absurd step sizes)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite_slope(theta, h, a, da, b, db):
+    """d/dtheta of the cubic Hermite interpolant of :func:`hermite` (h times the time slope)."""
+    t2 = theta * theta
+    return (6.0 * (t2 - theta) * (a - b) + (3.0 * t2 - 4.0 * theta + 1.0) * h * da
+            + (3.0 * t2 - 2.0 * theta) * h * db)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite_curvature(theta, h, a, da, b, db):
+    """d²/dtheta² of the cubic Hermite interpolant of :func:`hermite`."""
+    return ((12.0 * theta - 6.0) * (a - b) + (6.0 * theta - 4.0) * h * da
+            + (6.0 * theta - 2.0) * h * db)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite_integral(s, h, a, da, b, db):
+    """Integral over theta in [s, 1] of the cubic Hermite interpolant of :func:`hermite`."""
+    if s == 0.0:
+        return 0.5 * (a + b) + h * (da - db) / 12.0
+    s2 = s * s
+    s3 = s2 * s
+    s4 = s3 * s
+    # antiderivatives of the four basis polynomials: F(1) - F(s)
+    return (a * (0.5 - (0.5 * s4 - s3 + s)) + h * da * (1.0 / 12.0 - (0.25 * s4 - s3 * 2.0 / 3.0
+                                                                       + 0.5 * s2))
+            + b * (0.5 - (-0.5 * s4 + s3)) + h * db * (-1.0 / 12.0 - (0.25 * s4 - s3 / 3.0)))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hermite_critical(h, a, da, b, db):
+    """(n, theta_1, theta_2): the n in {0, 1, 2} interior extrema of the cubic Hermite interpolant.
+
+    theta_1 < theta_2. The first is a maximum if da > 0, else a minimum; a second one is of the
+    other kind. One extremum when the end slopes change sign (da > 0 >= db or da < 0 <= db; as in
+    :func:`hermite_extremum`); two when they have the same sign and the slope H' (a quadratic)
+    dips through zero in between: its vertex lies in (0, 1) with the opposite sign. A slope that
+    is exactly 0 at theta = 0 belongs to the previous step.
     """
-    if da > 0.0 and db <= 0.0:
-        kind = 1
-    elif da < 0.0 and db >= 0.0:
-        kind = -1
-    else:
-        return 0, 0.0
-    theta, v = hermite_extremum(h, a, da, b, db)
-    if t0 + theta * h >= t_transient:
-        return kind, v
-    return 0, 0.0
+    if (da > 0.0 and db <= 0.0) or (da < 0.0 and db >= 0.0):
+        theta, _ = hermite_extremum(h, a, da, b, db)
+        return 1, theta, 2.0
+    if da * db > 0.0:
+        qa = 6.0 * (a - b) + 3.0 * h * (da + db)
+        qb = -6.0 * (a - b) - 4.0 * h * da - 2.0 * h * db
+        qc = h * da
+        # vertex -qb/(2 qa) in (0, 1), and H' there of the opposite sign to qc (qa qc > 0, disc > 0)
+        if qa * qc > 0.0 and -qb * qa > 0.0 and abs(qb) < 2.0 * abs(qa):
+            disc = qb * qb - 4.0 * qa * qc
+            if disc > 0.0:
+                sq = math.sqrt(disc)
+                q = -0.5 * (qb + sq) if qb >= 0.0 else -0.5 * (qb - sq)   # stable roots
+                r1 = q / qa
+                r2 = qc / q
+                lo = min(r1, r2)
+                hi = max(r1, r2)
+                if 0.0 < lo and hi < 1.0:
+                    return 2, lo, hi
+    return 0, 2.0, 2.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _interior_extrema(t0, h, t_transient, a, da, b, db):
+    """(v_min, v_max): the interior local minimum and maximum of one component's interpolant on
+    the step [t0, t0 + h] that lie in the window (a cubic has at most one of each); +inf / -inf
+    where there is none."""
+    v_min = math.inf
+    v_max = -math.inf
+    n, th1, th2 = hermite_critical(h, a, da, b, db)
+    if n >= 1 and t0 + th1 * h >= t_transient:
+        v = hermite(th1, h, a, da, b, db)
+        if da > 0.0:
+            v_max = v
+        else:
+            v_min = v
+    if n == 2 and t0 + th2 * h >= t_transient:
+        v = hermite(th2, h, a, da, b, db)
+        if da > 0.0:
+            v_min = v
+        else:
+            v_max = v
+    return v_min, v_max
+
+
+@njit(cache=True, error_model="numpy")
+def _hermite_root(lo, hi, f_lo, target, h, a, da, b, db):
+    """theta in [lo, hi] where the interpolant crosses target (H - target changes sign on the
+    bracket, f_lo = H(lo) - target): safeguarded Newton, a step leaving the bracket bisects."""
+    neg_lo = f_lo < 0.0
+    theta = 0.5 * (lo + hi)
+    for _ in range(ROOT_ITERATIONS):
+        f = hermite(theta, h, a, da, b, db) - target
+        if f == 0.0:
+            return theta
+        if (f < 0.0) == neg_lo:
+            lo = theta
+        else:
+            hi = theta
+        new = theta - f / hermite_slope(theta, h, a, da, b, db)
+        if not lo < new < hi:
+            new = 0.5 * (lo + hi)
+        if abs(new - theta) <= ROOT_TOL:
+            return new
+        theta = new
+    return theta
+
+
+@njit(cache=True, error_model="numpy")
+def _stick_scan(s, h, a, da, b, db, thr):
+    """(measure, entries) of the stuck set {theta in [s, 1]: |H(theta)| < thr} of phi_dot.
+
+    Between its interior extrema the cubic H is monotone, so on each such segment the set is one
+    interval whose ends are where H = -thr or H = +thr (:func:`_hermite_root`). entries counts the
+    segments where the set starts inside, i.e. entries into it after s.
+    """
+    n, c1, c2 = hermite_critical(h, a, da, b, db)
+    if n >= 1 and not s < c1 < 1.0:      # keep the extrema inside (s, 1), in order
+        c1 = c2
+        n -= 1
+    if n == 2 and not s < c2 < 1.0:
+        n = 1
+    if n == 1 and not s < c1 < 1.0:
+        n = 0
+    meas = 0.0
+    entries = 0
+    l = s
+    pl = a if s == 0.0 else hermite(s, h, a, da, b, db)
+    for k in range(n + 1):
+        if k < n:
+            r = c1 if k == 0 else c2
+            pr = hermite(r, h, a, da, b, db)
+        else:
+            r = 1.0
+            pr = b
+        if pl < pr:                        # increasing: enters at -thr, leaves at +thr
+            if pr > -thr and pl < thr:
+                lo = l if pl > -thr else _hermite_root(l, r, pl + thr, -thr, h, a, da, b, db)
+                hi = r if pr < thr else _hermite_root(l, r, pl - thr, thr, h, a, da, b, db)
+            else:
+                lo = hi = l
+        elif pl > pr:                      # decreasing: enters at +thr, leaves at -thr
+            if pl > -thr and pr < thr:
+                lo = l if pl < thr else _hermite_root(l, r, pl - thr, thr, h, a, da, b, db)
+                hi = r if pr > -thr else _hermite_root(l, r, pl + thr, -thr, h, a, da, b, db)
+            else:
+                lo = hi = l
+        else:
+            lo = l
+            hi = r if abs(pl) < thr else l
+        if hi > lo:
+            meas += hi - lo
+            if not abs(pl) < thr:
+                entries += 1
+        l = r
+        pl = pr
+    return meas, entries
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _gap_eval(theta, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b):
+    """(g, dg/dtheta, d²g/dtheta²) on the dense output: g = X - s_0 sin(n_b PHI)."""
+    x = hermite(theta, h, xa, dxa, xb, dxb)
+    x1 = hermite_slope(theta, h, xa, dxa, xb, dxb)
+    x2 = hermite_curvature(theta, h, xa, dxa, xb, dxb)
+    ph = hermite(theta, h, pa, dpa, pb, dpb)
+    ph1 = hermite_slope(theta, h, pa, dpa, pb, dpb)
+    ph2 = hermite_curvature(theta, h, pa, dpa, pb, dpb)
+    sn = math.sin(n_b * ph)
+    cs = math.cos(n_b * ph)
+    g1 = x1 - s_0 * n_b * cs * ph1
+    g2 = x2 - s_0 * n_b * (cs * ph2 - n_b * sn * ph1 * ph1)
+    return x - s_0 * sn, g1, g2
+
+
+@njit(cache=True, error_model="numpy")
+def _gap_root(mode, lo, hi, f_lo, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b, eta):
+    """theta in [lo, hi] where f changes sign, f_lo = f(lo): mode 0, f = g + eta (a contact-loss
+    boundary); mode 1, f = dg/dtheta (an extremum of g). Safeguarded Newton as _hermite_root."""
+    neg_lo = f_lo < 0.0
+    theta = 0.5 * (lo + hi)
+    for _ in range(ROOT_ITERATIONS):
+        g, g1, g2 = _gap_eval(theta, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b)
+        if mode == 0:
+            f, df = g + eta, g1
+        else:
+            f, df = g1, g2
+        if f == 0.0:
+            return theta
+        if (f < 0.0) == neg_lo:
+            lo = theta
+        else:
+            hi = theta
+        new = theta - f / df
+        if not lo < new < hi:
+            new = 0.5 * (lo + hi)
+        if abs(new - theta) <= ROOT_TOL:
+            return new
+        theta = new
+    return theta
+
+
+@njit(cache=True, error_model="numpy")
+def _gap_scan(s, n_pieces, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b, eta):
+    """(g_min, g_max, measure, entries) of the gap on theta in [s, 1]; measure and entries of the
+    contact-loss set {g < -eta} (entries: where it starts after s).
+
+    A documented fixed subdivision with refinement: [s, 1] is cut into n_pieces equal pieces
+    (the caller takes enough for n_b phi to advance by at most GAP_PIECE = pi/4 on each, so that
+    sin(n_b phi) has at most one extremum per piece however long the step). On a piece, g and
+    dg/dtheta at both ends give a cubic model of g; an extremum of g is bracketed where dg/dtheta
+    changes sign between the ends, or, when the model's slope dips through zero in between (two
+    extrema), by the exact slope at the model's inflection point. Each bracketed extremum, and each
+    crossing of g = -eta between consecutive extrema (where g is monotone), is then located on the
+    exact g by safeguarded Newton iterations (_gap_root), so the results are exact to round-off.
+    The model only decides where to look: a pair of extrema it does not see has an excursion
+    below the model's error, s_0 (n_b dphi)^4/384 <= 1e-3 s_0 per piece, and far less for the
+    usual steps (n_b dphi ~ 0.1 rad: 3e-7 s_0).
+    """
+    g_min = math.inf
+    g_max = -math.inf
+    meas = 0.0
+    entries = 0
+    a = s
+    ga, g1a, _ = _gap_eval(a, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b)
+    g_min = min(g_min, ga)
+    g_max = max(g_max, ga)
+    for i in range(1, n_pieces + 1):
+        b = 1.0 if i == n_pieces else s + (1.0 - s) * i / n_pieces
+        gb, g1b, _ = _gap_eval(b, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b)
+        nc = 0
+        c1 = b
+        c2 = b
+        if g1a * g1b < 0.0:
+            c1 = _gap_root(1, a, b, g1a, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b, eta)
+            nc = 1
+        elif g1a * g1b > 0.0:
+            w = b - a                      # cubic model of g on the piece, slope qa u² + qb u + qc
+            qa = 6.0 * (ga - gb) + 3.0 * w * (g1a + g1b)
+            qb = -6.0 * (ga - gb) - 4.0 * w * g1a - 2.0 * w * g1b
+            qc = w * g1a
+            if (qa * qc > 0.0 and -qb * qa > 0.0 and abs(qb) < 2.0 * abs(qa)
+                    and qb * qb - 4.0 * qa * qc > 0.0):
+                v = a - 0.5 * qb / qa * w
+                _, g1v, _ = _gap_eval(v, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b)
+                if g1v * g1a < 0.0:
+                    c1 = _gap_root(1, a, v, g1a, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b,
+                                   eta)
+                    c2 = _gap_root(1, v, b, g1v, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b,
+                                   eta)
+                    nc = 2
+        # monotone segments a -> c1 -> c2 -> b
+        l = a
+        gl = ga
+        for k in range(nc + 1):
+            if k < nc:
+                r = c1 if k == 0 else c2
+                gr, _, _ = _gap_eval(r, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b)
+            else:
+                r = b
+                gr = gb
+            g_min = min(g_min, gr)
+            g_max = max(g_max, gr)
+            in_l = gl < -eta
+            in_r = gr < -eta
+            if in_l and in_r:
+                meas += r - l
+            elif in_l or in_r:
+                c = _gap_root(0, l, r, gl + eta, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b,
+                              eta)
+                if in_l:
+                    meas += c - l
+                else:
+                    meas += r - c
+                    entries += 1
+            l = r
+            gl = gr
+        a = b
+        ga = gb
+        g1a = g1b
+    return g_min, g_max, meas, entries
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _sin_range(u_lo, u_hi, sin_lo, sin_hi):
+    """(min, max) of sin over [u_lo, u_hi], given sin at both ends."""
+    s_min = min(sin_lo, sin_hi)
+    s_max = max(sin_lo, sin_hi)
+    if HALF_PI + TWO_PI * math.ceil((u_lo - HALF_PI) / TWO_PI) <= u_hi:      # a crest inside
+        s_max = 1.0
+    if -HALF_PI + TWO_PI * math.ceil((u_lo + HALF_PI) / TWO_PI) <= u_hi:     # a trough inside
+        s_min = -1.0
+    return s_min, s_max
 
 
 @njit(cache=True, error_model="numpy")
 def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd):
     """Fold the accepted step [t0, t0 + h] into the observers (window t >= t_transient).
 
-    s0, s1: states (x, x_dot, phi, phi_dot) at both ends; d0, d1: their time derivatives.
+    s0, s1: states (x, x_dot, phi, phi_dot) at both ends; d0, d1: their time derivatives. All
+    observers are exact on the step's cubic Hermite dense output over the part of the step in the
+    window: extrema of x, x_dot, phi_dot, the twist and the gap g; the stick set |phi_dot| < thr and
+    the contact-loss set g < -eta (flags, measures, episodes); the integral of the twist. Cheap
+    bounds decide first whether a step can change the gap's extrema or cross a threshold at all;
+    only those steps are scanned.
     """
     # inputs first, so that these five arrays cost no reference counting (module docstring)
     x0, xd0, phi0, pd0 = s0[0], s0[1], s0[2], s0[3]
     x1, xd1, phi1, pd1 = s1[0], s1[1], s1[2], s1[3]
-    dx0, dxd0, dpd0 = d0[0], d0[1], d0[3]
-    dx1, dxd1, dpd1 = d1[0], d1[1], d1[3]
+    dx0, dxd0, dphi0, dpd0 = d0[0], d0[1], d0[2], d0[3]
+    dx1, dxd1, dphi1, dpd1 = d1[0], d1[1], d1[2], d1[3]
     phi_mr0, omega, s_0, n_b, eta = p[P_PHI_MR0], p[P_OMEGA], p[P_S_0], p[P_N_B], p[P_ETA]
     t1 = t0 + h
     if t1 < t_transient:
         return
-    ta = max(t0, t_transient)          # start of the part of the step inside the window
-    dt_in = t1 - ta
-    first = obs[O_WINDOW] == 0.0 and t0 < t_transient   # step straddling the window start
-    tw1 = phi_mr0 + omega * t1 - phi1
-    tw0 = phi_mr0 + omega * t0 - phi0
-    g0 = x0 - s_0 * math.sin(n_b * phi0)
-    g1 = x1 - s_0 * math.sin(n_b * phi1)
-    # end-point extrema; the start point counts when the window opens exactly on it
-    if obs[O_WINDOW] == 0.0 and t0 >= t_transient:
-        _extrema(obs, x0, xd0, pd0, tw0)
-    _extrema(obs, x1, xd1, pd1, tw1)
-    # interior extrema of x, x_dot and phi_dot; maxima of x and phi_dot are also peaks
-    kind, v = _slope_extremum(t0, h, t_transient, x0, dx0, x1, dx1)
-    if kind > 0:
-        obs[O_X_MAX] = max(obs[O_X_MAX], v)
-        _push_peak(peaks_x, int(obs[O_N_PEAKS_X]), v)
-        obs[O_N_PEAKS_X] += 1.0
-        obs[O_X_PEAK_MAX] = max(obs[O_X_PEAK_MAX], v)
-    elif kind < 0:
-        obs[O_X_MIN] = min(obs[O_X_MIN], v)
-    kind, v = _slope_extremum(t0, h, t_transient, xd0, dxd0, xd1, dxd1)
-    if kind > 0:
-        obs[O_XD_MAX] = max(obs[O_XD_MAX], v)
-    elif kind < 0:
-        obs[O_XD_MIN] = min(obs[O_XD_MIN], v)
-    kind, v = _slope_extremum(t0, h, t_transient, pd0, dpd0, pd1, dpd1)
-    if kind > 0:
-        obs[O_PD_MAX] = max(obs[O_PD_MAX], v)
-        _push_peak(peaks_pd, int(obs[O_N_PEAKS_PD]), v)
-        obs[O_N_PEAKS_PD] += 1.0
-        obs[O_PD_PEAK_MAX] = max(obs[O_PD_PEAK_MAX], v)
-    elif kind < 0:
-        obs[O_PD_MIN] = min(obs[O_PD_MIN], v)
-    # time integrals over the part of the step inside the window (trapezoidal indicators)
-    stuck1 = 1.0 if abs(pd1) < stick_thr else 0.0
-    loose1 = 1.0 if g1 < -eta else 0.0
-    if first:
-        stuck0, loose0, twa = stuck1, loose1, tw1
+    opening = obs[O_WINDOW] == 0.0     # the first step that reaches the window
+    if t0 < t_transient:               # the window starts inside the step, at theta = s
+        s = (t_transient - t0) / h
+        dt_in = t1 - t_transient
     else:
-        stuck0 = 1.0 if abs(pd0) < stick_thr else 0.0
-        loose0 = 1.0 if g0 < -eta else 0.0
-        twa = tw0
-    obs[O_TW_INT] += 0.5 * (twa + tw1) * dt_in
-    obs[O_STICK_TIME] += 0.5 * (stuck0 + stuck1) * dt_in
-    obs[O_LOSS_TIME] += 0.5 * (loose0 + loose1) * dt_in
-    if stuck1 > 0.0:
-        obs[O_STICK_FLAG] = 1.0
-    if loose1 > 0.0:
-        obs[O_BOUNCE_FLAG] = 1.0
+        s = 0.0
+        dt_in = h
+    tw0 = phi_mr0 + omega * t0 - phi0
+    tw1 = phi_mr0 + omega * t1 - phi1
+    dtw0 = omega - dphi0
+    dtw1 = omega - dphi1
+    sin0 = math.sin(n_b * phi0)
+    sin1 = math.sin(n_b * phi1)
+    g1 = x1 - s_0 * sin1
+    # values where the window part of the step starts
+    if s == 0.0:
+        xs, xds, pds, tws, phis, gs = x0, xd0, pd0, tw0, phi0, x0 - s_0 * sin0
+    else:
+        xs = hermite(s, h, x0, dx0, x1, dx1)
+        xds = hermite(s, h, xd0, dxd0, xd1, dxd1)
+        pds = hermite(s, h, pd0, dpd0, pd1, dpd1)
+        tws = hermite(s, h, tw0, dtw0, tw1, dtw1)
+        phis = hermite(s, h, phi0, dphi0, phi1, dphi1)
+        gs = xs - s_0 * math.sin(n_b * phis)
+    if opening:
+        _extrema(obs, xs, xds, pds, tws)
+        obs[O_G_MIN] = min(obs[O_G_MIN], gs)
+        obs[O_G_MAX] = max(obs[O_G_MAX], gs)
+    _extrema(obs, x1, xd1, pd1, tw1)
+    obs[O_G_MIN] = min(obs[O_G_MIN], g1)
+    obs[O_G_MAX] = max(obs[O_G_MAX], g1)
+    if dt_in <= 0.0:                   # the step only touches the window at its end
+        return
+    # interior extrema of x, x_dot, phi_dot and the twist; maxima of x and phi_dot are also peaks
+    x_lo, x_hi = _interior_extrema(t0, h, t_transient, x0, dx0, x1, dx1)
+    if x_hi > -math.inf:
+        obs[O_X_MAX] = max(obs[O_X_MAX], x_hi)
+        _push_peak(peaks_x, int(obs[O_N_PEAKS_X]), x_hi)
+        obs[O_N_PEAKS_X] += 1.0
+        obs[O_X_PEAK_MAX] = max(obs[O_X_PEAK_MAX], x_hi)
+    obs[O_X_MIN] = min(obs[O_X_MIN], x_lo)
+    v_lo, v_hi = _interior_extrema(t0, h, t_transient, xd0, dxd0, xd1, dxd1)
+    obs[O_XD_MAX] = max(obs[O_XD_MAX], v_hi)
+    obs[O_XD_MIN] = min(obs[O_XD_MIN], v_lo)
+    pd_lo, pd_hi = _interior_extrema(t0, h, t_transient, pd0, dpd0, pd1, dpd1)
+    if pd_hi > -math.inf:
+        obs[O_PD_MAX] = max(obs[O_PD_MAX], pd_hi)
+        _push_peak(peaks_pd, int(obs[O_N_PEAKS_PD]), pd_hi)
+        obs[O_N_PEAKS_PD] += 1.0
+        obs[O_PD_PEAK_MAX] = max(obs[O_PD_PEAK_MAX], pd_hi)
+    obs[O_PD_MIN] = min(obs[O_PD_MIN], pd_lo)
+    v_lo, v_hi = _interior_extrema(t0, h, t_transient, tw0, dtw0, tw1, dtw1)
+    obs[O_TW_MAX] = max(obs[O_TW_MAX], v_hi)
+    obs[O_TW_MIN] = min(obs[O_TW_MIN], v_lo)
+    obs[O_TW_INT] += h * hermite_integral(s, h, tw0, dtw0, tw1, dtw1)
+    # stick set |phi_dot| < thr: none, all of the step, or scanned
+    p_lo = min(pds, pd1, pd_lo)
+    p_hi = max(pds, pd1, pd_hi)
+    if p_lo < stick_thr and p_hi > -stick_thr:
+        if p_lo > -stick_thr and p_hi < stick_thr:
+            obs[O_STICK_TIME] += dt_in
+            entries = 0
+        else:
+            meas, entries = _stick_scan(s, h, pd0, dpd0, pd1, dpd1, stick_thr)
+            obs[O_STICK_TIME] += meas * h
+        if opening and abs(pds) < stick_thr:
+            entries += 1                   # an episode under way when the window opens
+        if entries > 0:
+            obs[O_N_STICK] += entries
+            obs[O_STICK_FLAG] = 1.0
+    # gap: a cheap bound [g_lo, g_hi] on [s, 1] from the ranges of X and sin(n_b PHI)
+    ph_lo, ph_hi = _interior_extrema(t0, h, t_transient, phi0, dphi0, phi1, dphi1)
+    monotone = ph_lo == math.inf and ph_hi == -math.inf
+    f_lo = min(phis, phi1, ph_lo)
+    f_hi = max(phis, phi1, ph_hi)
+    if monotone and s == 0.0:
+        sn_min, sn_max = _sin_range(n_b * f_lo, n_b * f_hi, sin0, sin1)
+    else:
+        sn_min, sn_max = _sin_range(n_b * f_lo, n_b * f_hi, math.sin(n_b * f_lo),
+                                    math.sin(n_b * f_hi))
+    g_lo = min(xs, x1, x_lo) - s_0 * sn_max
+    g_hi = max(xs, x1, x_hi) - s_0 * sn_min
+    crossing = g_lo < -eta and g_hi >= -eta
+    if g_hi < -eta:                        # no contact in all of the step
+        obs[O_LOSS_TIME] += dt_in
+        if opening:
+            obs[O_N_LOSS] += 1.0
+            obs[O_BOUNCE_FLAG] = 1.0
+    if crossing or g_lo < obs[O_G_MIN] or g_hi > obs[O_G_MAX]:
+        variation = f_hi - f_lo if monotone else 3.0 * (f_hi - f_lo)
+        n_pieces = min(1 + int(n_b * variation / GAP_PIECE), GAP_MAX_PIECES)
+        gmin, gmax, meas, entries = _gap_scan(s, n_pieces, h, x0, dx0, x1, dx1, phi0, dphi0,
+                                              phi1, dphi1, s_0, n_b, eta)
+        obs[O_G_MIN] = min(obs[O_G_MIN], gmin)
+        obs[O_G_MAX] = max(obs[O_G_MAX], gmax)
+        if crossing:
+            obs[O_LOSS_TIME] += meas * h
+            if opening and gs < -eta:
+                entries += 1               # an episode under way when the window opens
+            if entries > 0:
+                obs[O_N_LOSS] += entries
+                obs[O_BOUNCE_FLAG] = 1.0
     obs[O_WINDOW] += dt_in
 
 
@@ -385,9 +739,9 @@ def _init_obs(obs):
     inf = np.inf
     for i in range(N_OBS):
         obs[i] = 0.0
-    for i in (O_X_MAX, O_XD_MAX, O_PD_MAX, O_TW_MAX, O_X_PEAK_MAX, O_PD_PEAK_MAX):
+    for i in (O_X_MAX, O_XD_MAX, O_PD_MAX, O_TW_MAX, O_X_PEAK_MAX, O_PD_PEAK_MAX, O_G_MAX):
         obs[i] = -inf
-    for i in (O_X_MIN, O_XD_MIN, O_PD_MIN, O_TW_MIN, O_H_MIN):
+    for i in (O_X_MIN, O_XD_MIN, O_PD_MIN, O_TW_MIN, O_H_MIN, O_G_MIN):
         obs[i] = inf
 
 

@@ -142,8 +142,15 @@ class Trajectory:
 class Result:
     """The outcome of :func:`simulate`: what was run, how it ended, and the observed metrics.
 
-    Metrics are over the analysis window [transient, t_end], SI units. Extrema of x, x_dot and
-    phi_dot include interior extrema located on the cubic Hermite interpolant of each step.
+    Metrics are over the analysis window [transient, t_end], SI units, taken on the dense output
+    (the cubic Hermite interpolant of each accepted step), not only at the step ends: extrema of
+    x, x_dot, phi_dot, the twist and the gap g = x - s_0 sin(n_b phi) (``gap_min``, ``gap_max``
+    [m]); ``stick_fraction`` and ``contact_loss_fraction``, the measures of {|phi_dot| < stick
+    threshold} and {g < -eta} over the window length; ``stick_slip`` and ``bit_bounce``, whether
+    those sets are non-empty, i.e. the condition holds at some time of the window;
+    ``n_stick_episodes`` and ``n_contact_losses``, their episodes (maximal time intervals of the
+    set that meet the window, one already under way when the window opens included), so a flag
+    is set exactly when its count is at least 1.
     """
 
     params: Params
@@ -166,6 +173,10 @@ class Result:
     contact_loss_fraction: float
     stick_slip: bool
     bit_bounce: bool
+    gap_min: float
+    gap_max: float
+    n_stick_episodes: int
+    n_contact_losses: int
     x_peak_max: float
     phidot_peak_max: float
     n_peaks_x: int
@@ -216,6 +227,8 @@ class Result:
             "stick_fraction": self.stick_fraction,
             "contact_loss_fraction": self.contact_loss_fraction,
             "stick_slip": self.stick_slip, "bit_bounce": self.bit_bounce,
+            "gap_min": self.gap_min, "gap_max": self.gap_max,
+            "n_stick_episodes": self.n_stick_episodes, "n_contact_losses": self.n_contact_losses,
             "x_peak_max": self.x_peak_max, "phidot_peak_max": self.phidot_peak_max,
             "n_peaks_x": self.n_peaks_x, "n_peaks_phidot": self.n_peaks_phidot,
             "steps": self.steps, "rejected_steps": self.rejected_steps,
@@ -389,6 +402,8 @@ def _result(params, coeffs, settings, y0, phi_mr0, status, obs, peaks_x, peaks_p
         stick_fraction=float(obs[K.O_STICK_TIME] / window) if window > 0 else math.nan,
         contact_loss_fraction=float(obs[K.O_LOSS_TIME] / window) if window > 0 else math.nan,
         stick_slip=bool(obs[K.O_STICK_FLAG]), bit_bounce=bool(obs[K.O_BOUNCE_FLAG]),
+        gap_min=_finite_or_nan(obs[K.O_G_MIN]), gap_max=_finite_or_nan(obs[K.O_G_MAX]),
+        n_stick_episodes=int(obs[K.O_N_STICK]), n_contact_losses=int(obs[K.O_N_LOSS]),
         x_peak_max=_finite_or_nan(obs[K.O_X_PEAK_MAX]),
         phidot_peak_max=_finite_or_nan(obs[K.O_PD_PEAK_MAX]),
         n_peaks_x=int(obs[K.O_N_PEAKS_X]), n_peaks_phidot=int(obs[K.O_N_PEAKS_PD]),

@@ -158,3 +158,83 @@ def derive(p):
         "omega_t": math.sqrt(k_t / I_t), "omega_a": math.sqrt((k_a + p.k_c) / m_a),
         "r_h": r_h, "P": P, "delta_c": delta_c, "cut": p.zeta * math.sqrt(r_h * delta_c),
     }
+
+
+# --- observers of one step on its dense output --------------------------------------------------
+
+def hermite(theta, h, a, da, b, db):
+    """Cubic Hermite interpolant on a step of length h at theta in [0, 1] (numpy-vectorised):
+    the basis polynomials h00, h10, h01, h11 of the textbook form."""
+    theta = np.asarray(theta, dtype=float)
+    h00 = 2 * theta**3 - 3 * theta**2 + 1
+    h10 = theta**3 - 2 * theta**2 + theta
+    h01 = -2 * theta**3 + 3 * theta**2
+    h11 = theta**3 - theta**2
+    return h00 * a + h10 * h * da + h01 * b + h11 * h * db
+
+
+def _runs(mask, count_first):
+    """Number of maximal runs of True in mask; a run starting at mask[0] counts if count_first."""
+    starts = int(np.count_nonzero(mask[1:] & ~mask[:-1]))
+    return starts + int(bool(mask[0]) and count_first)
+
+
+def observe_step(t0, h, s0, d0, s1, d1, s_0, n_b, eta, omega, phi_mr0, t_transient, stick_thr,
+                 opening=True, n=10_000):
+    """What one accepted step [t0, t0 + h] contributes to the window observers, by brute force.
+
+    The dense output (a cubic Hermite interpolant per component, from the end states s0, s1 and
+    their time derivatives d0, d1) is sampled at n + 1 equally spaced times over the part of the
+    step inside the window t >= t_transient, or more where phi_dot or g move fast (see below). Extrema are the sampled ones (so they can only be
+    less extreme than the exact ones, by O(1/n²)), times in a set are the fraction of samples in it
+    times the duration (midpoint-free, O(1/n) per boundary), episodes are runs of samples in the
+    set (a run under way at the first sample counts only if ``opening``: the window opens here).
+    """
+    t1 = t0 + h
+    ta = max(t0, t_transient)
+
+    def sample(m):
+        theta = np.linspace((ta - t0) / h, 1.0, m + 1)
+        phi = hermite(theta, h, s0[2], d0[2], s1[2], d1[2])
+        return (theta, hermite(theta, h, s0[0], d0[0], s1[0], d1[0]),
+                hermite(theta, h, s0[1], d0[1], s1[1], d1[1]), phi,
+                hermite(theta, h, s0[3], d0[3], s1[3], d1[3]))
+
+    theta, x, x_dot, phi, phi_dot = sample(n)
+    g = x - s_0 * np.sin(n_b * phi)
+    # more samples where phi_dot or g move fast: between two samples neither may move by more than
+    # about a quarter of its threshold band, so that no passage through a band is stepped over
+    fast = max(4.0 * np.sum(np.abs(np.diff(phi_dot))) / stick_thr,
+               4.0 * np.sum(np.abs(np.diff(g))) / eta)
+    if fast > n:
+        n = 2 * int(min(fast, 4e6) // 2)          # even, for Simpson's rule below
+        theta, x, x_dot, phi, phi_dot = sample(n)
+        g = x - s_0 * np.sin(n_b * phi)
+    t = t0 + theta * h
+    twist = phi_mr0 + omega * t - phi
+    stuck = np.abs(phi_dot) < stick_thr
+    loose = g < -eta
+    dt = t1 - ta
+    # fraction of the time in a set: trapezoidal rule on the indicator
+    def measure(mask):
+        return float(np.sum(0.5 * (mask[1:].astype(float) + mask[:-1])) / n * dt)
+
+    def local_maxima(v):
+        return int(np.count_nonzero((v[1:-1] > v[:-2]) & (v[1:-1] >= v[2:])))
+
+    return {
+        "x_max": x.max(), "x_min": x.min(), "x_dot_max": x_dot.max(), "x_dot_min": x_dot.min(),
+        "phidot_max": phi_dot.max(), "phidot_min": phi_dot.min(),
+        "twist_max": twist.max(), "twist_min": twist.min(),
+        # Simpson's rule (n is even): exact for the cubic twist, up to round-off
+        "twist_integral": float((twist[0] + twist[-1] + 4.0 * twist[1:-1:2].sum()
+                                 + 2.0 * twist[2:-1:2].sum()) / (3.0 * n) * dt),
+        "gap_min": g.min(), "gap_max": g.max(),
+        "stick_time": measure(stuck), "loss_time": measure(loose),
+        "stick": bool(stuck.any()), "loss": bool(loose.any()),
+        "n_stick": _runs(stuck, opening), "n_loss": _runs(loose, opening),
+        "n_peaks_x": local_maxima(x), "n_peaks_phidot": local_maxima(phi_dot),
+        "window": dt, "n": n,
+        "samples": {"theta": theta, "x": x, "x_dot": x_dot, "phidot": phi_dot, "twist": twist,
+                    "gap": g},
+    }
