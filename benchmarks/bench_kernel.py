@@ -33,13 +33,15 @@ baseline, every C build) so that all see the same background load.
    ``benchmarks/_build/`` (skipped with a note if there is none). It reads the parameter vector
    (``kernel_params(derive(scenario.params))``) and settings on stdin, times its own loop with
    ``clock_gettime`` and prints steps, final state and observers, which are compared with
-   numba's: bit-identical at -O2; ``-march=native`` lets GCC fuse multiply-adds (FMA), which
+   numba's (the observers on ``C_SHARED_OBS``: the C loop keeps the end-point stick and contact-loss
+   observers and one interior extremum per step of before the dense-output observers, so its
+   observe() does a little less work than numba's): bit-identical at -O2; ``-march=native`` lets GCC fuse multiply-adds (FMA), which
    changes the last bits, a few step counts, and -- the dynamics being chaotic -- the final state
    of the chaotic scenarios. *numba/C* is the ratio of ns per accepted step at equal work
    (target <= 1.2). "no observers" does less work than numba and is for information only.
 4. **Start-up** -- *cold compile*: a subprocess with an empty ``NUMBA_CACHE_DIR`` imports
-   drillsweep and calls ``warm_up()``, compiling the kernel from scratch (also for the baseline
-   kernel); it also counts the atomic reference-count call sites numba left in the compiled
+   drillsweep and calls ``simulate._load_kernel()`` (the kernel call of ``warm_up()``),
+   compiling the kernel from scratch (also for the baseline kernel); it also counts the atomic reference-count call sites numba left in the compiled
    ``integrate``, ``observe`` and ``_sample`` (see the _kernel module docstring). *cached start*:
    the whole subprocess ``python -m drillsweep simulate --scenario normal --t-end 1
    --transient 0`` with a warm cache, best of 5 (target < 2 s), split into interpreter, imports
@@ -84,6 +86,12 @@ SECTION = "Kernel"
 PY = sys.executable
 CACHED_START_CMD = ["-m", "drillsweep", "simulate", "--scenario", "normal", "--t-end", "1",
                     "--transient", "0"]
+
+#: observers that the C loop computes as the numba kernel does (step counts, window, steps sizes);
+#: its extrema, times and flags are those of the end-point observers the kernel had before it
+#: observed the dense output, so they are not compared bit for bit
+C_SHARED_OBS = [K.O_N_ACCEPTED, K.O_N_REJECTED, K.O_WINDOW, K.O_T_FINAL, K.O_H_MIN, K.O_H_MAX,
+                K.O_N_RHS]
 
 #: (label, compiler flags, with observers?)
 C_VARIANTS = [
@@ -301,10 +309,11 @@ def agreement(rows: list[dict], label: str, observers: bool) -> str:
         c, nb = row[label], row["numba"]
         same = (c["accepted"] == nb["accepted"] and c["rejected"] == nb["rejected"]
                 and np.array_equal(c["y_final"], nb["y_final"])
-                and (not observers or np.array_equal(c["obs"], nb["obs"], equal_nan=True)))
+                and (not observers or np.array_equal(c["obs"][C_SHARED_OBS],
+                                                     nb["obs"][C_SHARED_OBS], equal_nan=True)))
         (identical if same else differ).append((row["name"], c, nb))
     if not differ:
-        return ("bit-identical: steps, final state and observers" if observers
+        return ("bit-identical: steps, final state and step counters" if observers
                 else "identical steps and final state") + f" (all {len(rows)})"
     steps = [(c["accepted"] - nb["accepted"]) / nb["accepted"] for _, c, nb in differ]
     apart = [name for name, c, nb in differ
@@ -337,7 +346,7 @@ if len(sys.argv) > 1:
     S.K = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(S.K)
 t1 = time.perf_counter()
-S.warm_up()
+S._load_kernel()   # not warm_up(): the baseline's observer layout may differ from simulate's
 t2 = time.perf_counter()
 sites = {}
 ir = S.K.integrate.inspect_llvm(S.K.integrate.signatures[0])
@@ -581,7 +590,8 @@ def render(mode: Mode, args: argparse.Namespace, info: dict, rows: list[dict], s
     # 4. start-up
     cold, warm = startup["cold"], startup["warm_split"]
     out += ["", "### 4. Start-up", "", "| what | time |", "|---|---:|",
-            f"| cold compile: `warm_up()` with an empty `NUMBA_CACHE_DIR` | **{cold['compile']:.1f} s** |"]
+            (f"| cold compile: `simulate._load_kernel()` with an empty `NUMBA_CACHE_DIR` "
+             f"| **{cold['compile']:.1f} s** |")]
     if "cold_baseline" in startup:
         out.append(f"| cold compile of the baseline kernel ({base}), same way "
                    f"| {startup['cold_baseline']['compile']:.1f} s |")
