@@ -11,8 +11,9 @@ Structure (so that a second stepper can reuse everything but the step):
 * :func:`friction`, :func:`rhs` — the smoothed model, Eqs. 12-15 (friction sign per MODEL-NOTES §2).
 * :func:`rkf45_attempt` — one Runge-Kutta-Fehlberg 4(5) step attempt, unrolled over named
   coefficients; returns the 5th-order solution (local extrapolation) and the embedded error.
-* :func:`observe` — the streaming observers over the analysis window (extrema with cubic-Hermite
-  refinement, peaks, stick and contact-loss time, the two flags).
+* :func:`observe` — the streaming observers over the analysis window, exact on the cubic Hermite
+  dense output of each step (extrema of x, x_dot, phi_dot, twist and gap, peaks, stick and
+  contact-loss sets: flags, times, episodes); any stepper that gives end values and slopes reuses it.
 * :func:`integrate` — the driving loop: step-size control, status codes, observers, sampling.
 
 How it is compiled (measured in ``benchmarks/bench_kernel.py``: together these took the loop from

@@ -55,7 +55,10 @@ class Settings:
         t_end: end of the simulated span [s] (the start is always t = 0).
         transient: start of the analysis window [s]; observers see t >= transient.
         rtol, atol: relative and absolute error tolerances of the RKF45 controller.
-        max_step: largest step [s]; keeps observers from stepping over short events.
+        max_step: largest step [s]. The observers are exact between steps (on the dense output),
+            so the cap is not needed to see short events; the default 0.01 s is kept because
+            it reproduces the paper's specs, costing only about 5 % in time
+            (docs/MODEL.md, "The step cap"). A value >= t_end means no cap.
         max_steps: budget of step attempts (accepted + rejected).
         stick_threshold: |phi_dot| below this counts as stuck [rad/s]; None means 10/eps, ten
             times the friction smoothing width (1e-3 rad/s for Table 1; MODEL-NOTES §4).

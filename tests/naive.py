@@ -185,10 +185,10 @@ def observe_step(t0, h, s0, d0, s1, d1, s_0, n_b, eta, omega, phi_mr0, t_transie
 
     The dense output (a cubic Hermite interpolant per component, from the end states s0, s1 and
     their time derivatives d0, d1) is sampled at n + 1 equally spaced times over the part of the
-    step inside the window t >= t_transient, or more where phi_dot or g move fast (see below). Extrema are the sampled ones (so they can only be
-    less extreme than the exact ones, by O(1/n²)), times in a set are the fraction of samples in it
-    times the duration (midpoint-free, O(1/n) per boundary), episodes are runs of samples in the
-    set (a run under way at the first sample counts only if ``opening``: the window opens here).
+    step inside the window t >= t_transient, or more where phi_dot or g move fast (see below).
+    Extrema are the sampled ones (so they can only be less extreme than the exact ones, by
+    O(1/n²)), times in a set are the trapezoidal rule on its indicator (O(1/n) per boundary), episodes are runs of samples in the set (a run under way at the
+    first sample counts only if ``opening``: the window opens here).
     """
     t1 = t0 + h
     ta = max(t0, t_transient)

@@ -265,7 +265,7 @@ def test_episodes_add_up_over_consecutive_steps():
     assert obs[K.O_STICK_TIME] == pytest.approx(0.5 + 1.0 + leave, rel=1e-12)
 
 
-# --- whole runs ------------------------------------------------------------------------------------
+# --- whole runs ----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("name", ["normal", "stick-slip", "bit-bounce", "stick-slip-bit-bounce"])
 def test_flags_and_episode_counts_agree(name):
