@@ -414,7 +414,7 @@ def _sample(t0, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k):
     return k
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, max_steps,
               stick_thr, obs, peaks_x, peaks_pd, y_final, sample_t0, sample_dt, samples):
     """Integrate from t = 0 to t_end; fill obs, the peak ring buffers, y_final and samples.
