@@ -35,15 +35,16 @@ def jobs_count(text: str) -> int:
 def _add_run_options(p: argparse.ArgumentParser) -> None:
     """Options that change how a sweep runs, not what it computes (not part of the spec hash)."""
     p.add_argument("--jobs", type=jobs_count, default=None, metavar="N",
-                   help="worker processes (default: all cores)")
+                   help="points computed at once: threads or worker processes (default: all cores)")
     mode = p.add_mutually_exclusive_group()
     mode.add_argument("--resume", action="store_true",
                       help="continue an interrupted run of the same spec in --out")
     mode.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--quiet", action="store_true", help="no progress bar; one summary line")
-    p.add_argument("--backend", choices=("local", "dask"), default="local",
-                   help="where points run: local processes (default) or a dask.distributed "
-                        "cluster (needs pip install 'drillsweep[dask]')")
+    p.add_argument("--backend", choices=("threads", "local", "dask"), default="local",
+                   help="where points run: threads of this process (threads), worker processes "
+                        "on this machine (local, the default) or a dask.distributed cluster "
+                        "(dask; needs pip install 'drillsweep[dask]')")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="dask scheduler address (default $DRILLSWEEP_SCHEDULER; without either, "
                         "a LocalCluster of --jobs workers)")
@@ -303,7 +304,7 @@ def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
 def execute_sweep(spec, out: str, args: argparse.Namespace) -> int:
     from .provenance import canonical_json, command_line, now_utc, spec_hash
     from .store import SweepFile
-    from .sweep import LocalBackend, default_jobs, run_sweep
+    from .sweep import LocalBackend, ThreadBackend, default_jobs, run_sweep
 
     spec_dict = spec.to_dict()
     if args.resume:
@@ -320,6 +321,8 @@ def execute_sweep(spec, out: str, args: argparse.Namespace) -> int:
         from .cluster import DaskBackend
 
         backend = DaskBackend(args.scheduler, n_jobs)
+    elif args.backend == "threads":
+        backend = ThreadBackend(n_jobs)
     else:
         backend = LocalBackend(n_jobs)
     with writer:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import enum
 import math
+import threading
 import time
 from dataclasses import dataclass, field, fields, replace
 
@@ -410,19 +411,24 @@ def _trajectory(samples, sample_from, sample_dt, coeffs: Coefficients, phi_mr0) 
 
 
 _KERNEL_LOADED = False
+_KERNEL_LOCK = threading.Lock()
 
 
 def _load_kernel() -> None:
     """Compile the kernel or load it from numba's cache once per process, outside the timing of
-    any run (so the first Result.wall_time is the run's own)."""
+    any run (so the first Result.wall_time is the run's own). Safe from several threads: the
+    first loads it, the others wait for it."""
     global _KERNEL_LOADED
     if _KERNEL_LOADED:
         return
-    p = kernel_params(derive(get_scenario("normal").params))
-    K.integrate(K.METHOD_RKF45, p, np.zeros(4), 1e-3, 0.0, 1e-6, 1e-9, 1e-3, 0.0, 1000, 1e-3,
-                np.empty(K.N_OBS), np.full(1, np.nan), np.full(1, np.nan), np.empty(4), 0.0, 0.0,
-                np.empty((0, 4)))
-    _KERNEL_LOADED = True
+    with _KERNEL_LOCK:
+        if _KERNEL_LOADED:
+            return
+        p = kernel_params(derive(get_scenario("normal").params))
+        K.integrate(K.METHOD_RKF45, p, np.zeros(4), 1e-3, 0.0, 1e-6, 1e-9, 1e-3, 0.0, 1000, 1e-3,
+                    np.empty(K.N_OBS), np.full(1, np.nan), np.full(1, np.nan), np.empty(4), 0.0,
+                    0.0, np.empty((0, 4)))
+        _KERNEL_LOADED = True
 
 
 def warm_up() -> float:

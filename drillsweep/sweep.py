@@ -13,10 +13,12 @@ parameters are built (so a negative rate of penetration anywhere is refused up f
 :meth:`SweepSpec.to_dict` is what is hashed and stored, so ``--resume`` can refuse a different spec.
 
 Execution (:func:`run_sweep`): restarted points are independent tasks; a followed line is a chain
-whose next point becomes ready when its predecessor is written. Tasks go to workers through joblib
-(loky processes locally, or any joblib backend, e.g. dask, via ``parallel_config``) in waves of
-ready tasks; only this process writes the file, point by point (data, then done mark, then flush).
-Each point is a pure function of its inputs, so the results do not depend on the number of workers.
+whose next point becomes ready when its predecessor is written. Tasks go to a backend in waves of
+ready tasks: threads of this process (:class:`ThreadBackend`; the kernel releases the GIL), loky
+worker processes (:class:`LocalBackend`) or a dask cluster through joblib
+(:class:`drillsweep.cluster.DaskBackend`). Only the calling thread of this process writes the file,
+point by point (data, then done mark, then flush). Each point is a pure function of its inputs, so
+the results do not depend on the backend or the number of workers.
 """
 
 from __future__ import annotations
@@ -329,6 +331,56 @@ def _keyed(key, args):
     return key, run_point(*args)
 
 
+class ThreadBackend:
+    """Threads of this process. The kernel releases the GIL (``nogil``), so ``n_jobs`` points
+    integrate at once with no worker start-up and one copy of numba in memory; the Python around
+    the kernel call (validation, derive(), allocation) touches no shared state. ``n_jobs == 1``
+    runs in-process, as :class:`LocalBackend` does.
+
+    Interrupted (KeyboardInterrupt, which SIGTERM becomes, raised in the calling thread while it
+    waits or writes): the points not started are cancelled; a thread cannot be stopped, so the
+    points already integrating run to the end of their kernel call and their records are dropped
+    (they stay not done and ``--resume`` recomputes them). Only the calling thread ever writes,
+    and it writes nothing after the interrupt; the process exits when those calls return, i.e.
+    within one point's time.
+    """
+
+    name = "threads"
+
+    def __init__(self, n_jobs: int):
+        self.n_jobs = n_jobs
+        self.slots = n_jobs
+        self._pool = None
+
+    def __enter__(self) -> ThreadBackend:
+        if self.n_jobs > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(self.n_jobs, thread_name_prefix="drillsweep-point")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=exc[0] is None, cancel_futures=True)
+            self._pool = None
+
+    def map(self, wave: list[tuple]) -> Iterator[tuple]:
+        """Run a wave of (key, args) tasks, yielding (key, record) as each finishes."""
+        if self._pool is None or len(wave) == 1:
+            for key, args in wave:
+                yield key, run_point(*args)
+            return
+        from concurrent.futures import as_completed
+
+        keys = {self._pool.submit(run_point, *args): key for key, args in wave}
+        try:
+            for future in as_completed(keys):
+                yield keys[future], future.result()
+        finally:                      # interrupted, or a point raised: start nothing more
+            for future in keys:
+                future.cancel()
+
+
 def _shard_filter(items: list, shard: tuple[int, int] | None) -> list:
     """The deterministic share ``I/N`` of a list: items I, I+N, I+2N, ..."""
     if shard is None:
@@ -341,8 +393,8 @@ def run_sweep(spec: SweepSpec, writer, backend=None, quiet: bool = False,
               shard: tuple[int, int] | None = None, label: str = "sweep") -> SweepOutcome:
     """Compute every point of ``spec`` not yet done in ``writer`` (a :class:`store.SweepFile`).
 
-    ``backend``: where points run (:class:`LocalBackend` by default, or
-    :class:`drillsweep.cluster.DaskBackend`). ``shard = (I, N)`` computes the I-th of N shares:
+    ``backend``: where points run (one worker in this process by default;
+    :class:`ThreadBackend`, :class:`LocalBackend` or :class:`drillsweep.cluster.DaskBackend`). ``shard = (I, N)`` computes the I-th of N shares:
     followed chains whole (chain c goes to share c mod N), restarted points spread evenly (the j-th
     restarted point to share j mod N). The writer is told about each finished point at once; on
     SIGTERM/SIGINT the loop stops and what was written stays (continue with --resume).

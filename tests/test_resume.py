@@ -58,9 +58,11 @@ def with_option(args: list[str], flag: str, value: str) -> list[str]:
     return out
 
 
-def kill_midway(args: list[str], out: Path, cwd: Path, timeout: float = 120.0) -> int:
-    """Start the sweep, wait until some but not all points are done, SIGKILL its whole process
-    group (the parent and its loky workers); returns the done count seen before the kill."""
+def kill_midway(args: list[str], out: Path, cwd: Path, sig: int = signal.SIGKILL,
+                timeout: float = 120.0) -> tuple[int, int, str]:
+    """Start the sweep, wait until some but not all points are done, send ``sig`` to its whole
+    process group (the parent and its loky workers, as a terminal's Ctrl-C or a batch system's
+    kill does); returns the done count seen before, the exit code and stderr."""
     proc = subprocess.Popen([sys.executable, "-m", "drillsweep", *args, "--out", str(out)],
                             cwd=cwd, start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -79,10 +81,14 @@ def kill_midway(args: list[str], out: Path, cwd: Path, timeout: float = 120.0) -
             pytest.fail(f"no partial progress seen within {timeout} s (last count {seen})")
     finally:
         if proc.poll() is None:
+            os.killpg(proc.pid, sig)
+        try:                     # SIGINT / SIGTERM: the points running finish, then it exits
+            _, stderr = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
-    assert proc.returncode == -signal.SIGKILL
-    return seen
+            proc.communicate()
+            pytest.fail(f"the sweep did not exit within {timeout} s of signal {sig}")
+    return seen, proc.returncode, stderr
 
 
 def assert_consistent_partial(path: Path) -> int:
@@ -116,20 +122,49 @@ def unreadable(path: Path) -> list[str]:
     return bad
 
 
-def test_kill_and_resume_equals_an_uninterrupted_run(reference, tmp_path):
+@pytest.mark.parametrize("backend", ["local", "threads"])
+def test_kill_and_resume_equals_an_uninterrupted_run(backend, reference, tmp_path):
     out = tmp_path / "sweep.h5"
-    seen = kill_midway([*SPEC, "--jobs", "2"], out, tmp_path)
+    run = [*SPEC, "--jobs", "2", "--backend", backend]
+    seen, code, _ = kill_midway(run, out, tmp_path)
+    assert code == -signal.SIGKILL
     assert unreadable(out) == []
     done = assert_consistent_partial(out)
     assert seen <= done < N_POINTS
     info = cli(["info", "--json", out], cwd=tmp_path)
     assert info.returncode == 0, info.stderr
     assert sum(g["done"] for g in json.loads(info.stdout)["groups"]) == done
-    proc = cli([*SPEC, "--jobs", "2", "--out", out, "--resume"], cwd=tmp_path)
+    proc = cli([*run, "--out", out, "--resume"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert computed(proc.stderr) == N_POINTS - done          # done points are not recomputed
     assert_same_results(reference, out)
     assert not list(tmp_path.glob("*.part")) and not list(tmp_path.glob("*.tmp"))
+
+
+@pytest.mark.parametrize("backend, sig", [("local", signal.SIGINT), ("threads", signal.SIGINT),
+                                          ("threads", signal.SIGTERM)],
+                         ids=["local-SIGINT", "threads-SIGINT", "threads-SIGTERM"])
+def test_ctrl_c_or_sigterm_stops_the_sweep_and_resume_completes_it(backend, sig, reference,
+                                                                   tmp_path):
+    """Ctrl-C (SIGINT to the process group) or SIGTERM: the sweep stops within the points
+    running, exits 130 with one line saying how to continue, keeps what it wrote (the points the
+    threads were integrating are dropped, not half-written), and --resume completes it to the
+    uninterrupted file."""
+    out = tmp_path / "sweep.h5"
+    run = [*SPEC, "--jobs", "2", "--backend", backend]
+    seen, code, stderr = kill_midway(run, out, tmp_path, sig=sig)
+    assert code == 130, stderr
+    assert stderr.strip().splitlines() == [
+        f"error: interrupted; finished points are in {out}; continue with --resume"]
+    assert unreadable(out) == []
+    done = assert_consistent_partial(out)
+    assert seen <= done < N_POINTS
+    with h5py.File(out, "r") as f:
+        assert str(f.attrs["history"]).rstrip().endswith("interrupted")
+    proc = cli([*run, "--out", out, "--resume"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert computed(proc.stderr) == N_POINTS - done
+    assert_same_results(reference, out)
 
 
 #: Runs drillsweep.cli.main(ARGS) and SIGKILLs its own process group (itself and its loky
@@ -159,22 +194,23 @@ CRASH = ["length", "--wob", "5000", "--ldp", "700:860:40", "--ic", "both",
          "--t-end", "20", "--transient", "10", "--quiet"]
 
 
-def crash(tmp_path: Path, when: str, n: int, jobs: int) -> Path:
+def crash(tmp_path: Path, when: str, n: int, jobs: int, backend: str | None = None) -> Path:
     script = tmp_path / "crash.py"
     script.write_text(CRASH_SCRIPT)
-    proc = subprocess.run([sys.executable, str(script), when, str(n), *CRASH, "--jobs", str(jobs),
+    run = [*CRASH, "--jobs", str(jobs), *(["--backend", backend] if backend else [])]
+    proc = subprocess.run([sys.executable, str(script), when, str(n), *run,
                            "--out", "crash.h5"], cwd=tmp_path, start_new_session=True,
                           capture_output=True, text=True, timeout=300, check=False)
     assert proc.returncode == -signal.SIGKILL, proc.stderr
     return tmp_path / "crash.h5"
 
 
-@pytest.mark.parametrize("jobs", [1, 2])
-def test_kill_between_two_points_then_resume(tmp_path, monkeypatch, jobs):
+@pytest.mark.parametrize("jobs, backend", [(1, None), (2, "local"), (2, "threads")])
+def test_kill_between_two_points_then_resume(tmp_path, monkeypatch, jobs, backend):
     """Killed right after point 3 was flushed: exactly 3 points are done (with one worker, the
     first 3 of the followed line, so its resume must start from the stored state), and --resume
     makes the file an uninterrupted run would have made."""
-    out = crash(tmp_path, "after", 4, jobs)
+    out = crash(tmp_path, "after", 4, jobs, backend)
     assert unreadable(out) == []
     assert assert_consistent_partial(out) == 3
     assert cli_inproc([*CRASH, "--jobs", "1", "--out", out.name, "--resume"], tmp_path,

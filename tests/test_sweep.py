@@ -10,6 +10,7 @@ Spans are short (tens of simulated seconds) except in the resonance test.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 import pytest
@@ -48,18 +49,21 @@ NOT_RESULTS = {"done", "wall_time", "initial_state", "phi_mr0", "rpm", "l_dp", "
                "peak", "state"}
 
 
-def _make(tmp_path_factory, name: str, args: list[str], jobs: int) -> object:
-    """Run one sweep command into a fresh directory; jobs=1 in this process, else a subprocess."""
+def _make(tmp_path_factory, name: str, args: list[str], jobs: int, backend: str | None = None,
+          inproc: bool | None = None) -> object:
+    """Run one sweep command into a fresh directory; jobs=1 in this process, else a subprocess
+    (unless ``inproc`` says otherwise); ``backend`` None is the default one."""
     d = tmp_path_factory.mktemp(name)
     out = d / f"{name}.h5"
-    if jobs == 1:
+    args = [*args, "--jobs", str(jobs), *(["--backend", backend] if backend else [])]
+    if inproc if inproc is not None else jobs == 1:
         from drillsweep.cli import main
 
         with pytest.MonkeyPatch.context() as mp:
             mp.chdir(d)
-            assert main([*args, "--jobs", "1", "--out", str(out)]) == 0
+            assert main([*args, "--out", str(out)]) == 0
     else:
-        proc = cli([*args, "--jobs", str(jobs), "--out", out], cwd=d)
+        proc = cli([*args, "--out", out], cwd=d)
         assert proc.returncode == 0, proc.stderr
     return out
 
@@ -298,11 +302,94 @@ def test_frequency_down_alone_starts_from_rest(tmp_path_factory):
 
 # --- 4. one worker or two -------------------------------------------------------------------------
 
+@pytest.mark.parametrize("backend", ["local", "threads"])
 @pytest.mark.parametrize("which", ["length", "frequency"])
-def test_results_do_not_depend_on_the_number_of_workers(which, tmp_path_factory, request):
+def test_results_do_not_depend_on_the_number_of_workers(which, backend, tmp_path_factory, request):
+    """Two loky worker processes, or two threads of one process, write bitwise the file one
+    worker writes (wall times aside)."""
     one = request.getfixturevalue(f"{which}1")
-    two = _make(tmp_path_factory, f"{which}2", LENGTH if which == "length" else FREQUENCY, jobs=2)
+    two = _make(tmp_path_factory, f"{which}2{backend}", LENGTH if which == "length" else FREQUENCY,
+                jobs=2, backend=backend)
     assert_same_results(one, two)
+
+
+def test_threads_in_this_process_equal_one_worker(length1, tmp_path_factory):
+    """The threads backend run through drillsweep.cli.main in the test process itself (no fresh
+    interpreter: the kernel is already loaded, and the threads share this process's state)."""
+    threads = _make(tmp_path_factory, "length2inproc", LENGTH, jobs=2, backend="threads",
+                    inproc=True)
+    assert_same_results(length1, threads)
+
+
+def test_thread_backend_yields_every_key_with_its_own_record():
+    """ThreadBackend.map yields each task's key once, with the record of that task's inputs,
+    in whatever order the points finish."""
+    from drillsweep.sweep import LocalBackend, ThreadBackend
+
+    spec = drillsweep.scenario("length-sweep")
+    settings = drillsweep.Settings(t_end=8.0, transient=4.0).resolved(spec.params)
+    wave = [(("restarted", -1, "line", k),
+             (spec.params.replace(l_dp=700.0 + 40.0 * k), settings, np.zeros(4), 0.0))
+            for k in range(6)]
+    with LocalBackend(1) as serial:
+        expected = dict(serial.map(wave))
+    with ThreadBackend(3) as threads:
+        got = list(threads.map(wave))
+    assert sorted(key for key, _ in got) == sorted(expected)
+    for key, rec in got:
+        for name, value in rec.items():
+            if name != "wall_time":
+                assert np.asarray(value).tobytes() == np.asarray(expected[key][name]).tobytes(), \
+                    (key, name)
+
+
+class _ListWriter:
+    """The part of store.SweepFile that run_sweep uses, keeping the written points in a list."""
+
+    path = "memory"
+
+    def __init__(self, spec):
+        self.spec = spec
+        self.written: list[tuple[str, int]] = []
+
+    def done(self, name):
+        return np.zeros(len(self.spec.line(name).values), dtype=bool)
+
+    def write_point(self, name, k, rec):
+        self.written.append((name, k))
+
+    def failed(self, names):
+        return []
+
+
+def test_an_interrupt_cancels_the_waiting_points_and_drops_the_running_ones(monkeypatch):
+    """KeyboardInterrupt (Ctrl-C, or SIGTERM turned into it) reaching run_sweep with the threads
+    backend: the points not started never run, the points the threads are integrating finish
+    (a thread cannot be stopped) but nothing of them is written, during or after."""
+    from drillsweep import sweep
+
+    base = drillsweep.scenario("length-sweep").params
+    spec = sweep.build_spec("length", base, drillsweep.Settings(t_end=2.0, transient=1.0),
+                            [5000 * N_PER_LBF], np.arange(700.0, 1100.0, 40.0), ic="restarted")
+    real, calls, release = sweep.run_point, [], threading.Event()
+
+    def run_point(*args):
+        calls.append(args[0].l_dp)
+        if len(calls) == 1:
+            raise KeyboardInterrupt
+        release.wait(60)             # the other points stay "running" until the test lets go
+        return real(*args)
+
+    monkeypatch.setattr(sweep, "run_point", run_point)
+    writer = _ListWriter(spec)
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run_sweep(spec, writer, backend=sweep.ThreadBackend(2), quiet=True)
+    release.set()
+    for t in threading.enumerate():
+        if t.name.startswith("drillsweep-point"):
+            t.join(60)
+    assert 2 <= len(calls) <= 3 < spec.n_points      # the interrupted, the running; no others
+    assert writer.written == []
 
 
 # --- 8. the torsional resonance near l_dp = 780 m (Section 4.1, Fig 9) ------------------------------

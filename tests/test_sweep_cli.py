@@ -224,6 +224,27 @@ def test_run_a_spec_with_an_include_equals_the_command_lines(specs, monkeypatch)
     assert group_attrs(specs / "results" / "frequency.h5", "wob5000lbf_up")["l_dp"] == 3000.0
 
 
+def test_run_passes_the_threads_backend_to_every_sweep(specs, monkeypatch):
+    """``run --backend threads --jobs 2`` runs each spec's sweep on two threads (the backend
+    reaches the sweeps through the same flags as a command line) and writes the same files."""
+    from drillsweep import sweep
+
+    used = []
+
+    class Recorded(sweep.ThreadBackend):
+        def __enter__(self):
+            used.append(self.n_jobs)
+            return super().__enter__()
+
+    monkeypatch.setattr(sweep, "ThreadBackend", Recorded)
+    assert cli_inproc(["run", "main.toml", "--out-dir", "results", "--jobs", "2", "--quiet",
+                       "--backend", "threads"], specs, monkeypatch) == 0
+    assert used == [2, 2]
+    for name, args in SAME_AS_CLI.items():
+        assert cli_inproc([*args, "--out", f"cli-{name}"], specs, monkeypatch) == 0
+        assert_same_results(specs / f"cli-{name}", specs / "results" / name)
+
+
 def test_dry_run_prints_the_work_and_writes_nothing(specs):
     proc = cli(["run", "main.toml", "--out-dir", "results", "--dry-run", "--jobs", "2"],
                cwd=specs)
@@ -297,9 +318,13 @@ def test_resume_recomputes_nothing_of_a_failed_point(tmp_path, monkeypatch, caps
     assert computed(capsys.readouterr().err) == 0
 
 
-def test_an_interrupted_sweep_exits_130_and_resumes(tmp_path, monkeypatch, capsys):
+@pytest.mark.parametrize("run", [[], ["--jobs", "2", "--backend", "threads"]],
+                         ids=["one-worker", "threads"])
+def test_an_interrupted_sweep_exits_130_and_resumes(run, tmp_path, monkeypatch, capsys):
     """Ctrl-C while the followed line is at its last point (780 m): exit 130, the finished points
-    stay, and --resume continues the followed line from the stored state of 740 m."""
+    stay, and --resume continues the followed line from the stored state of 740 m. With threads
+    the interrupt is raised in a worker thread and reaches the writing thread through its
+    future."""
     from drillsweep import sweep
 
     real = sweep.run_point
@@ -310,7 +335,7 @@ def test_an_interrupted_sweep_exits_130_and_resumes(tmp_path, monkeypatch, capsy
         return real(params, settings, state, phi_mr0)
 
     monkeypatch.setattr(sweep, "run_point", run_point)
-    assert cli_inproc([*LENGTH, "--out", "i.h5"], tmp_path, monkeypatch) == 130
+    assert cli_inproc([*LENGTH, *run, "--out", "i.h5"], tmp_path, monkeypatch) == 130
     assert "--resume" in capsys.readouterr().err
     assert list(read_group(tmp_path / "i.h5", "wob5000lbf_followed")["done"]) == [1, 1, 0]
     summary = json.loads(cli(["info", "--json", "i.h5"], cwd=tmp_path).stdout)
