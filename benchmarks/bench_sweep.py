@@ -4,19 +4,26 @@
 
 Writes the ``## Sweep`` section of benchmarks/RESULTS.md (other sections are kept). Measures:
 
-1. a restarted length sweep of >= 64 points with ``--jobs 1`` and ``--jobs 2`` (wall time of the
-   whole command, and the speed-up; target >= 1.8x on 2 cores);
-2. peak resident memory of a 1000-point sweep, of the parent and of parent + workers summed
-   (sampled from /proc every 50 ms; target <= 300 MB);
-3. wall time of the README's main job, ``python -m drillsweep length --wob 5000``;
-4. ``run sweeps/paper.toml --dry-run``'s estimate for one figure against a real run of it.
+1. a restarted length sweep of 64 points (100-1360 m, 1500 s each) and of 512 with ``--jobs 1``,
+   ``--jobs 2 --backend local`` (loky worker processes) and ``--jobs 2 --backend threads``
+   (threads of one process): wall time of the whole command, and the speed-up over ``--jobs 1``
+   (target >= 1.8x on 2 cores); the three are run in interleaved rounds, best of the rounds;
+2. peak resident memory of a 2000-point sweep with each backend, of the parent and of parent +
+   workers summed (sampled from /proc every 50 ms; target <= 300 MB);
+3. start-up: the whole command of a one-point sweep of 1 s, best of 5;
+4. wall time of the README's main job, ``python -m drillsweep length --wob 5000`` (default
+   backend, all cores);
+5. ``run sweeps/paper.toml --dry-run``'s estimate for one figure against a real run of it.
 
-Every number comes from running the real command line in a subprocess, as a user would.
+Every number comes from running the real command line in a subprocess, as a user would. The load
+average at start and end is recorded: on a shared machine a busy neighbour slows ``--jobs 2``
+more than ``--jobs 1``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import subprocess
 import sys
@@ -106,44 +113,68 @@ def _rss_mb(pid: int) -> float:
     return 0.0
 
 
+def load() -> str:
+    return "{:.1f}".format(os.getloadavg()[0])
+
+
+#: The parallel variants measured against ``--jobs 1``: (label, extra flags).
+PARALLEL = (("`--jobs 2 --backend local` (loky processes)", ["--jobs", "2", "--backend", "local"]),
+            ("`--jobs 2 --backend threads`", ["--jobs", "2", "--backend", "threads"]))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="smaller sweeps (for a smoke test)")
     opts = ap.parse_args()
     rows = []
+    load_start = load()
     with tempfile.TemporaryDirectory() as tmp:
         run(["simulate", "--scenario", "normal", "--t-end", "1", "--transient", "0"], tmp)  # cache
         # 1. speed-up: 64 points (the target's size) and 512 (fixed start-up costs amortised)
         span = ["--t-end", "300" if opts.quick else "1500", "--transient",
                 "250" if opts.quick else "1400"]
-        for n in (64, 512) if not opts.quick else (64,):
+        for n, rounds in ((64, 2), ) if opts.quick else ((64, 3), (512, 1)):
             rng = f"100:{100 + 20 * (n - 1)}:20"
             common = ["length", "--wob", "5000", "--ldp", rng, "--ic", "restarted", *span, "--quiet"]
-            w1 = run([*common, "--jobs", "1", "--out", f"j1_{n}.h5"], tmp)
-            w2 = run([*common, "--jobs", "2", "--out", f"j2_{n}.h5"], tmp)
-            busy = point_seconds(Path(tmp) / f"j1_{n}.h5")
+            variants = [("`--jobs 1`", ["--jobs", "1"]), *PARALLEL]
+            best = [float("inf")] * len(variants)
+            for r in range(rounds):
+                for i, (_, flags) in enumerate(variants):
+                    best[i] = min(best[i], run([*common, *flags, "--out", f"v{i}_{n}_{r}.h5"], tmp))
+            w1 = best[0]
+            busy = point_seconds(Path(tmp) / f"v0_{n}_0.h5")
             rows.append(f"| restarted length sweep, {n} points × {span[1]} s, `--jobs 1` | "
-                        f"{w1:.1f} s | compute {busy:.1f} s + start-up {w1 - busy:.1f} s |")
-            rows.append(f"| same, `--jobs 2` | {w2:.1f} s | speed-up **{w1 / w2:.2f}×** "
-                        f"(target ≥ 1.8×); compute alone would give {busy / (w2 - (w1 - busy)):.2f}× |")
-        # 2. memory of a 1000-point sweep
+                        f"{w1:.2f} s | compute {busy:.1f} s + start-up {w1 - busy:.2f} s; "
+                        f"best of {rounds} |")
+            for (label, _), w2 in zip(variants[1:], best[1:]):
+                rows.append(f"| same, {label} | {w2:.2f} s | speed-up **{w1 / w2:.2f}×** "
+                            f"(target ≥ 1.8×); compute alone would give "
+                            f"{busy / (w2 - (w1 - busy)):.2f}× |")
+        # 2. memory of a 2000-point sweep
         n1000 = "100:20080:20" if not opts.quick else "100:2080:20"
         npts = 1000 if not opts.quick else 100
         mem_span = ["--t-end", "60", "--transient", "50"]
-        wall, parent, total = peak_rss_tree(["length", "--wob", "5000", "--ldp", n1000, "--ic",
-                                             "both", *mem_span, "--quiet", "--out", "m.h5"], tmp)
-        rows.append(f"| {2 * npts}-point length sweep (restarted + followed, 60 s each), peak RSS "
-                    f"| parent {parent:.0f} MB, parent + workers {total:.0f} MB | "
-                    "target ≤ 300 MB |")
+        for label, flags in PARALLEL:
+            wall, parent, total = peak_rss_tree(["length", "--wob", "5000", "--ldp", n1000, "--ic",
+                                                 "both", *mem_span, "--quiet", *flags,
+                                                 "--out", "m.h5", "--overwrite"], tmp)
+            rows.append(f"| {2 * npts}-point length sweep (restarted + followed, 60 s each), "
+                        f"{label}, peak RSS | parent {parent:.0f} MB, parent + workers "
+                        f"{total:.0f} MB | target ≤ 300 MB; wall {wall:.1f} s |")
         base = subprocess.run([PY, "-c", BASELINE_RSS], capture_output=True, text=True).stdout
         rows.append(f"| one process's floor: after `import numba` / after loading the kernel | "
-                    f"{base.strip()} | every worker carries it, whatever the sweep size |")
-        # 3. the main job
+                    f"{base.strip()} | every loky worker carries it, whatever the sweep size |")
+        # 3. start-up
+        one = ["length", "--wob", "5000", "--ldp", "700", "--ic", "restarted", "--t-end", "1",
+               "--transient", "0.5", "--quiet", "--jobs", "1", "--out", "one.h5", "--overwrite"]
+        rows.append(f"| start-up: a one-point sweep of 1 s, whole command | "
+                    f"{min(run(one, tmp) for _ in range(5)):.2f} s | best of 5 |")
+        # 4. the main job
         if not opts.quick:
             wall = run(["length", "--wob", "5000", "--quiet", "--out", "main.h5"], tmp)
-            rows.append(f"| README main job `length --wob 5000` (992 points × 1500 s) | "
-                        f"{wall:.0f} s | |")
-        # 4. dry-run estimate vs a real run of one figure
+            rows.append(f"| README main job `length --wob 5000` (992 points × 1500 s), default "
+                        f"backend and jobs | {wall:.0f} s | |")
+        # 5. dry-run estimate vs a real run of one figure
         spec = ROOT / "sweeps" / ("fig10.toml" if not opts.quick else "fig08.toml")
         est = subprocess.run([PY, "-m", "drillsweep", "run", str(ROOT / "sweeps" / "paper.toml"),
                               "--dry-run"], cwd=tmp, capture_output=True, text=True).stdout
@@ -158,7 +189,8 @@ def main() -> None:
     table = "| measurement | result | note |\n|---|---|---|\n" + "\n".join(rows)
     text = (f"Machine: {machine()}.\nCommand: `python benchmarks/bench_sweep.py"
             f"{' --quick' if opts.quick else ''}`. Wall times are of the whole command line "
-            "(start-up, cache load, file writing included).\n\n" + table)
+            "(start-up, cache load, file writing included). Load average (1 min) "
+            f"{load_start} at start, {load()} at end.\n\n" + table)
     write_section("Sweep", text)
     print(text)
 
