@@ -154,8 +154,11 @@ def test_ctrl_c_or_sigterm_stops_the_sweep_and_resume_completes_it(backend, sig,
     run = [*SPEC, "--jobs", "2", "--backend", backend]
     seen, code, stderr = kill_midway(run, out, tmp_path, sig=sig)
     assert code == 130, stderr
-    assert stderr.strip().splitlines() == [
-        f"error: interrupted; finished points are in {out}; continue with --resume"]
+    lines = stderr.strip().splitlines()
+    assert lines[-1] == f"error: interrupted; finished points are in {out}; continue with --resume"
+    assert "Traceback" not in stderr
+    if backend == "threads":         # (loky may add its own lines about its workers)
+        assert len(lines) == 1, stderr
     assert unreadable(out) == []
     done = assert_consistent_partial(out)
     assert seen <= done < N_POINTS
