@@ -133,9 +133,10 @@ def main() -> None:
         # 1. speed-up: 64 points (the target's size) and 512 (fixed start-up costs amortised)
         span = ["--t-end", "300" if opts.quick else "1500", "--transient",
                 "250" if opts.quick else "1400"]
-        for n, rounds in ((64, 2), ) if opts.quick else ((64, 3), (512, 1)):
+        for n, rounds in ((64, 2),) if opts.quick else ((64, 5), (512, 1)):
             rng = f"100:{100 + 20 * (n - 1)}:20"
-            common = ["length", "--wob", "5000", "--ldp", rng, "--ic", "restarted", *span, "--quiet"]
+            common = ["length", "--wob", "5000", "--ldp", rng, "--ic", "restarted", *span,
+                      "--quiet"]
             variants = [("`--jobs 1`", ["--jobs", "1"]), *PARALLEL]
             best = [float("inf")] * len(variants)
             for r in range(rounds):
