@@ -11,8 +11,8 @@ Writes the ``## Sweep`` section of benchmarks/RESULTS.md (other sections are kep
 2. peak resident memory of a 2000-point sweep with each backend, of the parent and of parent +
    workers summed (sampled from /proc every 50 ms; target <= 300 MB);
 3. start-up: the whole command of a one-point sweep of 1 s, best of 5;
-4. wall time of the README's main job, ``python -m drillsweep length --wob 5000`` (default
-   backend, all cores);
+4. wall time of the README's main job, ``python -m drillsweep length --wob 5000`` (threads, all
+   cores);
 5. ``run sweeps/paper.toml --dry-run``'s estimate for one figure against a real run of it.
 
 Every number comes from running the real command line in a subprocess, as a user would. The load
@@ -172,9 +172,10 @@ def main() -> None:
                     f"{min(run(one, tmp) for _ in range(5)):.2f} s | best of 5 |")
         # 4. the main job
         if not opts.quick:
-            wall = run(["length", "--wob", "5000", "--quiet", "--out", "main.h5"], tmp)
-            rows.append(f"| README main job `length --wob 5000` (992 points × 1500 s), default "
-                        f"backend and jobs | {wall:.0f} s | |")
+            wall = run(["length", "--wob", "5000", "--backend", "threads", "--quiet",
+                        "--out", "main.h5"], tmp)
+            rows.append(f"| README main job `length --wob 5000` (992 points × 1500 s), "
+                        f"`--backend threads`, all cores | {wall:.0f} s | |")
         # 5. dry-run estimate vs a real run of one figure
         spec = ROOT / "sweeps" / ("fig10.toml" if not opts.quick else "fig08.toml")
         est = subprocess.run([PY, "-m", "drillsweep", "run", str(ROOT / "sweeps" / "paper.toml"),
