@@ -96,7 +96,17 @@ O_T_FINAL = 20       # time reached [s]
 O_H_MIN = 21         # smallest accepted step [s]
 O_H_MAX = 22         # largest accepted step [s]
 O_N_RHS = 23         # right-hand-side evaluations
-N_OBS = 24
+O_N_SECTION = 24     # lobe-passage section crossings in the window (all, not only the stored ones)
+O_LYAP_SUM = 25      # sum of the tangent's log growth over the window [1] (exponent = sum / window)
+N_OBS = 26
+
+# --- lobe-passage section layout (float64[K, N_SEC], a ring buffer of the last K crossings) ----
+SEC_T = 0            # crossing time [s]
+SEC_X = 1            # x [m]
+SEC_XD = 2           # x_dot [m/s]
+SEC_TW = 3           # twist theta = phi_mr - phi [rad]
+SEC_PD = 4           # phi_dot [rad/s]
+N_SEC = 5
 
 # --- Runge-Kutta-Fehlberg 4(5) tableau (Fehlberg 1969, Table III) -------------------------------
 C2 = 1.0 / 4.0
@@ -465,6 +475,194 @@ def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peak
 
 
 @njit(cache=True, error_model="numpy")
+def hermite_slope(theta, h, a, da, b, db):
+    """d/dt of the cubic Hermite interpolant on [0, h] at theta in [0, 1]."""
+    t2 = theta * theta
+    return ((6.0 * t2 - 6.0 * theta) * (a - b) / h + (3.0 * t2 - 4.0 * theta + 1.0) * da
+            + (3.0 * t2 - 2.0 * theta) * db)
+
+
+@njit(cache=True, error_model="numpy")
+def _hermite_root(h, a, da, b, db, target):
+    """theta in [0, 1] where the cubic Hermite interpolant equals target, given that it is
+    below target at theta = 0 and not below at theta = 1: Newton steps kept inside a shrinking
+    bracket, bisection when Newton leaves it; converged to round-off of theta."""
+    lo, hi = 0.0, 1.0
+    fa = a - target
+    fb = b - target
+    theta = fa / (fa - fb) if fa != fb else 0.5      # secant start
+    for _ in range(60):
+        v = hermite(theta, h, a, da, b, db) - target
+        if v < 0.0:
+            lo = theta
+        else:
+            hi = theta
+        slope = hermite_slope(theta, h, a, da, b, db) * h
+        nxt = theta - v / slope if slope != 0.0 else -1.0
+        if not lo < nxt < hi:
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - theta) <= 4.0 * UNIT_ROUNDOFF or hi - lo <= 4.0 * UNIT_ROUNDOFF:
+            return nxt
+        theta = nxt
+    return theta
+
+
+@njit(cache=True, error_model="numpy")
+def section(t0, h, s0, d0, s1, d1, p, t_transient, sections, obs):
+    """Record the lobe passages inside the accepted step [t0, t0 + h] (MODEL-NOTES §6).
+
+    The section is psi = n_b phi mod 2 pi = 0 crossed with phi_dot > 0: phi rising through
+    2 pi m / n_b. Each crossing is located on the cubic Hermite interpolant of phi, and the state
+    there is read from the interpolants of x, x_dot and phi_dot (the latter from phi_ddot), with
+    the twist theta = phi_mr - phi exact at phi = 2 pi m / n_b. Crossings at t >= t_transient go
+    into the ring buffer ``sections`` (the last K of the window) and are counted in obs.
+    """
+    x0, xd0, phi0, pd0 = s0[0], s0[1], s0[2], s0[3]
+    x1, xd1, phi1, pd1 = s1[0], s1[1], s1[2], s1[3]
+    dx0, dxd0, dpd0 = d0[0], d0[1], d0[3]
+    dx1, dxd1, dpd1 = d1[0], d1[1], d1[3]
+    n_b = p[P_N_B]
+    lobe = 2.0 * math.pi / n_b
+    m0 = math.floor(phi0 / lobe)
+    m1 = math.floor(phi1 / lobe)
+    cap = sections.shape[0]
+    for m in range(int(m0) + 1, int(m1) + 1):       # levels crossed upwards in this step
+        target = m * lobe
+        theta = _hermite_root(h, phi0, pd0, phi1, pd1, target)
+        t = t0 + theta * h
+        if t < t_transient:
+            continue
+        pd = hermite(theta, h, pd0, dpd0, pd1, dpd1)
+        if pd <= 0.0:
+            continue
+        if cap > 0:
+            row = int(obs[O_N_SECTION]) % cap
+            sections[row, SEC_T] = t
+            sections[row, SEC_X] = hermite(theta, h, x0, dx0, x1, dx1)
+            sections[row, SEC_XD] = hermite(theta, h, xd0, dxd0, xd1, dxd1)
+            sections[row, SEC_TW] = p[P_PHI_MR0] + p[P_OMEGA] * t - target
+            sections[row, SEC_PD] = pd
+        obs[O_N_SECTION] += 1.0
+
+
+# --- tangent-linear observer: the largest Lyapunov exponent (Benettin) -------------------------
+SQRT3_6 = math.sqrt(3.0) / 6.0     # Gauss-Legendre nodes 1/2 -+ sqrt(3)/6
+SQRT3_12 = math.sqrt(3.0) / 12.0   # the commutator weight of the 4th-order Magnus expansion
+EXPM_NORM = 0.5                    # Taylor series on Omega / 2^s with ||Omega / 2^s||_1 <= this
+EXPM_ORDER = 10                    # its degree: remainder below 0.5^11 / 11! ~ 1e-11
+
+
+@njit(cache=True, error_model="numpy")
+def tangent_scales(p, out):
+    """The norm of a perturbation (x, x_dot, phi, phi_dot) [m, m/s, rad, rad/s]: divided by the
+    surface elevation s_0, the lobe velocity s_0 n_b omega_mr, 1 rad and omega_mr."""
+    out[0] = p[P_S_0]
+    out[1] = p[P_S_0] * p[P_N_B] * p[P_OMEGA]
+    out[2] = 1.0
+    out[3] = p[P_OMEGA]
+
+
+@njit(cache=True, error_model="numpy")
+def _jacobian_at(theta, tau, h, s0, d0, s1, d1, p, out):
+    """df/dy (4x4 into out) at the state the Hermite interpolants give at theta, time tau."""
+    y0 = hermite(theta, h, s0[0], d0[0], s1[0], d1[0])
+    y1 = hermite(theta, h, s0[1], d0[1], s1[1], d1[1])
+    y2 = hermite(theta, h, s0[2], d0[2], s1[2], d1[2])
+    y3 = hermite(theta, h, s0[3], d0[3], s1[3], d1[3])
+    j10, j11, j12, j13, j30, j32, j33, _ = jacobian(tau, y0, y1, y2, y3, p)
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = 0.0
+    out[0, 1] = 1.0
+    out[1, 0], out[1, 1], out[1, 2], out[1, 3] = j10, j11, j12, j13
+    out[2, 3] = 1.0
+    out[3, 0], out[3, 2], out[3, 3] = j30, j32, j33
+
+
+@njit(cache=True, error_model="numpy")
+def _matmul(a, b, out):
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j] + a[i, 3] * b[3, j]
+
+
+@njit(cache=True, error_model="numpy")
+def expm4(a, out, w1, w2):
+    """exp(a) of a 4x4 matrix into out: scaling by 2^s until ||a / 2^s||_1 <= EXPM_NORM, a Taylor
+    series of degree EXPM_ORDER (Horner), then s squarings. w1, w2: 4x4 scratch. a is kept."""
+    norm = 0.0
+    for j in range(4):
+        col = abs(a[0, j]) + abs(a[1, j]) + abs(a[2, j]) + abs(a[3, j])
+        norm = max(norm, col)
+    s = 0
+    if norm > EXPM_NORM:
+        s = int(math.ceil(math.log2(norm / EXPM_NORM)))
+    scale = 0.5 ** s
+    # Horner: out = I + A (I + A/2 (I + A/3 (... (I + A/n))))
+    for i in range(4):
+        for j in range(4):
+            out[i, j] = 1.0 if i == j else 0.0
+    for k in range(EXPM_ORDER, 0, -1):
+        for i in range(4):
+            for j in range(4):
+                w1[i, j] = a[i, j] * (scale / k)
+        _matmul(w1, out, w2)
+        for i in range(4):
+            for j in range(4):
+                out[i, j] = w2[i, j] + (1.0 if i == j else 0.0)
+    for _ in range(s):
+        _matmul(out, out, w2)
+        for i in range(4):
+            for j in range(4):
+                out[i, j] = w2[i, j]
+
+
+@njit(cache=True, error_model="numpy")
+def tangent(t0, h, s0, d0, s1, d1, p, t_transient, t_end, delta, blocks, work, obs):
+    """Carry the tangent vector ``delta`` over the window part of the step [t0, t0 + h].
+
+    The tangent-linear equation delta' = J(t, y(t)) delta is advanced by the 4th-order Magnus
+    integrator with two Gauss points, delta <- exp(Omega) delta, Omega = dt/2 (A1 + A2) +
+    sqrt(3)/12 dt^2 [A2, A1], on the Jacobians at the Hermite interpolant's states: stable
+    whatever the stiffness (the matrix exponential), and independent of the stepper. Then delta is
+    renormalised (norm of :func:`tangent_scales`) and the log of its growth is added to obs and to
+    the block of the window it falls in (``blocks``: equal parts of [t_transient, t_end]).
+    ``work``: float64[7, 4, 4] scratch; work[6, 0] holds the scales.
+    """
+    t1 = t0 + h
+    if t1 <= t_transient:
+        return
+    ta = max(t0, t_transient)
+    dt = t1 - ta
+    if dt <= 0.0:
+        return
+    a1, a2, om, ex, w1, w2 = work[0], work[1], work[2], work[3], work[4], work[5]
+    sc = work[6, 0]
+    ua = (ta - t0) / h
+    tau1 = ta + (0.5 - SQRT3_6) * dt
+    tau2 = ta + (0.5 + SQRT3_6) * dt
+    _jacobian_at(ua + (1.0 - ua) * (0.5 - SQRT3_6), tau1, h, s0, d0, s1, d1, p, a1)
+    _jacobian_at(ua + (1.0 - ua) * (0.5 + SQRT3_6), tau2, h, s0, d0, s1, d1, p, a2)
+    _matmul(a2, a1, w1)
+    _matmul(a1, a2, w2)
+    for i in range(4):
+        for j in range(4):
+            om[i, j] = 0.5 * dt * (a1[i, j] + a2[i, j]) + SQRT3_12 * dt * dt * (w1[i, j] - w2[i, j])
+    expm4(om, ex, w1, w2)
+    n0 = ex[0, 0] * delta[0] + ex[0, 1] * delta[1] + ex[0, 2] * delta[2] + ex[0, 3] * delta[3]
+    n1 = ex[1, 0] * delta[0] + ex[1, 1] * delta[1] + ex[1, 2] * delta[2] + ex[1, 3] * delta[3]
+    n2 = ex[2, 0] * delta[0] + ex[2, 1] * delta[1] + ex[2, 2] * delta[2] + ex[2, 3] * delta[3]
+    n3 = ex[3, 0] * delta[0] + ex[3, 1] * delta[1] + ex[3, 2] * delta[2] + ex[3, 3] * delta[3]
+    norm = math.sqrt((n0 / sc[0]) ** 2 + (n1 / sc[1]) ** 2 + (n2 / sc[2]) ** 2 + (n3 / sc[3]) ** 2)
+    growth = math.log(norm)
+    delta[0], delta[1], delta[2], delta[3] = n0 / norm, n1 / norm, n2 / norm, n3 / norm
+    obs[O_LYAP_SUM] += growth
+    nb = blocks.shape[0]
+    k = int((0.5 * (ta + t1) - t_transient) / (t_end - t_transient) * nb)
+    blocks[min(max(k, 0), nb - 1)] += growth
+
+
+@njit(cache=True, error_model="numpy")
 def _init_obs(obs):
     inf = np.inf
     for i in range(N_OBS):
@@ -500,14 +698,33 @@ def _sample(t0, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k):
 
 @njit(cache=True, error_model="numpy")
 def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, max_steps,
-              stick_thr, obs, peaks_x, peaks_pd, y_final, sample_t0, sample_dt, samples):
+              stick_thr, obs, peaks_x, peaks_pd, y_final, sample_t0, sample_dt, samples,
+              sections, lyap_blocks, obs_half):
     """Integrate from t = 0 to t_end; fill obs, the peak ring buffers, y_final and samples.
 
     method: METHOD_RKF45. h_init <= 0 picks a first step from the initial slope.
     samples: float64[n, 4] filled at t = sample_t0 + k sample_dt (n = 0 for none).
+    sections: float64[K, N_SEC], the last K lobe passages of the window (:func:`section`);
+    lyap_blocks: float64[nb], the tangent's log growth per nb-th of the window (:func:`tangent`;
+    nb = 0: no tangent); obs_half: float64[N_OBS] (or empty), the observers of the second half
+    of the window alone. None of them changes the steps: results are the same with or without.
     Returns a STATUS_* code; obs[O_T_FINAL] and y_final hold where it stopped.
     """
     _init_obs(obs)
+    want_section = sections.shape[0] > 0
+    want_tangent = lyap_blocks.shape[0] > 0
+    want_half = obs_half.shape[0] > 0
+    t_half = 0.5 * (t_transient + t_end)
+    no_peaks = np.empty(0)
+    if want_half:
+        _init_obs(obs_half)
+    work = np.zeros((7, 4, 4))
+    delta = np.empty(4)
+    tangent_scales(p, work[6, 0])
+    for c in range(4):
+        delta[c] = 0.5 * work[6, 0, c]          # unit length in the scaled norm
+    for c in range(lyap_blocks.shape[0]):
+        lyap_blocks[c] = 0.0
     s0 = np.empty(4)
     d0 = np.empty(4)
     s1 = np.empty(4)
@@ -575,6 +792,13 @@ def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, 
         obs[O_H_MAX] = max(obs[O_H_MAX], h)
         if t + h >= t_transient:   # observe's own first test, here to spare the call
             observe(t, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd)
+            if want_half and t + h >= t_half:
+                observe(t, h, s0, d0, s1, d1, p, t_half, stick_thr, obs_half, no_peaks, no_peaks)
+            if want_section:
+                section(t, h, s0, d0, s1, d1, p, t_transient, sections, obs)
+            if want_tangent:
+                tangent(t, h, s0, d0, s1, d1, p, t_transient, t_end, delta, lyap_blocks, work,
+                        obs)
         if k_sample < samples.shape[0]:
             k_sample = _sample(t, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k_sample)
         t = t_new

@@ -22,6 +22,9 @@ from .presets import scenario as get_scenario
 
 STATE_NAMES = ("x", "x_dot", "phi", "phi_dot")
 
+#: Blocks of the window over which the tangent's growth is summed (error bar and halves).
+LYAP_BLOCKS = 10
+
 #: The steppers by name, as ``Settings.method`` and ``--method`` take them, and their kernel codes.
 METHODS: dict[str, int] = {"rkf45": K.METHOD_RKF45}
 TWO_PI = 2.0 * math.pi
@@ -64,6 +67,10 @@ class Settings:
             times the friction smoothing width (1e-3 rad/s for Table 1; MODEL-NOTES §4).
         transition: ``"printed"`` (Eq. 15 as printed) or ``"continuous"`` (MODEL-NOTES §3).
         max_peaks: how many of the last peaks of x and phi_dot are kept.
+        classify: also record the lobe-passage section and the tangent-linear Lyapunov
+            exponent over the window, and classify the motion (:mod:`drillsweep.classify`);
+            the steps, and so every other result, are the same either way.
+        max_sections: how many of the last section points are kept (with ``classify``).
         method: the stepper; ``"rkf45"``.
     """
 
@@ -76,6 +83,8 @@ class Settings:
     stick_threshold: float | None = None
     transition: str = "printed"
     max_peaks: int = 64
+    classify: bool = False
+    max_sections: int = 256
     method: str = "rkf45"
 
     def __post_init__(self) -> None:
@@ -91,7 +100,9 @@ class Settings:
                              f"t_end={self.t_end!r} s")
         if self.rtol < 1e-13:
             raise InputError(f"rtol={self.rtol!r} is below what double precision can honour (1e-13)")
-        for name in ("max_steps", "max_peaks"):
+        if not isinstance(self.classify, bool):
+            raise InputError(f"classify must be True or False, got {self.classify!r}")
+        for name in ("max_steps", "max_peaks", "max_sections"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise InputError(f"{name} must be a positive integer, got {v!r}")
@@ -185,10 +196,26 @@ class Result:
     wall_time: float
     trajectory: Trajectory | None = field(default=None, repr=False)
     scenario: str = ""   # the preset it started from ("" when given Params)
+    # with settings.classify (else empty / NaN):
+    sections: np.ndarray = field(default_factory=lambda: np.empty((0, K.N_SEC)), repr=False)
+    n_sections: int = 0          # lobe passages in the window (all; ``sections`` keeps the last)
+    lyapunov: float = math.nan   # largest exponent of the tangent over the window [1/s]
+    lyapunov_blocks: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
+    half_flags: tuple = ()       # ((stick-slip, bit-bounce) of the first half, of the second)
 
     @property
     def ok(self) -> bool:
         return self.status == Status.OK
+
+    @property
+    def attractor(self):
+        """The class of the motion (:class:`drillsweep.classify.Attractor`), with
+        ``settings.classify``; else None."""
+        if not self.settings.classify:
+            return None
+        from .classify import attractor
+
+        return attractor(self)
 
     @property
     def twist_amplitude(self) -> float:
@@ -227,6 +254,7 @@ class Result:
             "wall_time": self.wall_time,
             "initial_state": list(self.initial_state), "phi_mr0": self.phi_mr0,
             "final_state": [float(v) for v in self.final_state], "phi_mr_end": self.phi_mr_end,
+            **({"attractor": self.attractor.to_dict()} if self.settings.classify else {}),
         }
 
     def to_dict(self) -> dict[str, object]:
@@ -352,16 +380,22 @@ def simulate(model: str | Params = "normal", *, settings: Settings | None = None
     obs = np.empty(K.N_OBS)
     peaks_x = np.full(settings.max_peaks, np.nan)
     peaks_pd = np.full(settings.max_peaks, np.nan)
+    sections = np.full((settings.max_sections if settings.classify else 0, K.N_SEC), np.nan)
+    lyap_blocks = np.zeros(LYAP_BLOCKS if settings.classify else 0)
+    obs_half = np.empty(K.N_OBS if settings.classify else 0)
     y_final = np.empty(4)
     start = time.perf_counter()
     code = K.integrate(METHODS[settings.method], p, y0, float(settings.t_end), float(settings.transient),
                        float(settings.rtol), float(settings.atol), float(settings.max_step), 0.0,
                        settings.max_steps, float(settings.stick_threshold), obs, peaks_x, peaks_pd,
-                       y_final, float(sample_from), float(sample_dt or 0.0), samples)
+                       y_final, float(sample_from), float(sample_dt or 0.0), samples, sections,
+                       lyap_blocks, obs_half)
     wall = time.perf_counter() - start
     trajectory = _trajectory(samples, sample_from, sample_dt, coeffs, phi_mr0) if sample_dt else None
     result = _result(params, coeffs, settings, y0, phi_mr0, Status(code), obs, peaks_x, peaks_pd,
                      y_final, wall, trajectory)
+    if settings.classify:
+        result = replace(result, **_motion(obs, sections, lyap_blocks, obs_half, settings))
     return replace(result, scenario=model) if isinstance(model, str) else result
 
 
@@ -406,6 +440,31 @@ def _result(params, coeffs, settings, y0, phi_mr0, status, obs, peaks_x, peaks_p
     )
 
 
+def _motion(obs, sections, lyap_blocks, obs_half, settings: Settings) -> dict[str, object]:
+    """The section points in time order, the exponents, and the flags of each half window."""
+    n = int(obs[K.O_N_SECTION])
+    window = obs[K.O_WINDOW]
+    block = (settings.t_end - settings.transient) / max(lyap_blocks.shape[0], 1)
+    # the second half is observed alone; the first half's time integrals are the difference
+    tiny = 1e-12 * max(window, 1.0)
+    stuck_1 = obs[K.O_STICK_TIME] - obs_half[K.O_STICK_TIME] > tiny
+    loose_1 = obs[K.O_LOSS_TIME] - obs_half[K.O_LOSS_TIME] > tiny
+    return {"sections": _ordered_rows(sections, n), "n_sections": n,
+            "lyapunov": float(obs[K.O_LYAP_SUM] / window) if window > 0 else math.nan,
+            "lyapunov_blocks": lyap_blocks / block,
+            "half_flags": ((bool(stuck_1), bool(loose_1)),
+                           (bool(obs_half[K.O_STICK_FLAG]), bool(obs_half[K.O_BOUNCE_FLAG])))}
+
+
+def _ordered_rows(buf: np.ndarray, count: int) -> np.ndarray:
+    """The rows of a ring buffer in time order, only the filled ones."""
+    cap = buf.shape[0]
+    if count <= cap:
+        return buf[:count].copy()
+    start = count % cap
+    return np.concatenate([buf[start:], buf[:start]])
+
+
 def _trajectory(samples, sample_from, sample_dt, coeffs: Coefficients, phi_mr0) -> Trajectory:
     t = sample_from + sample_dt * np.arange(samples.shape[0])
     x, x_dot, phi, phi_dot = (samples[:, i].copy() for i in range(4))
@@ -426,7 +485,7 @@ def _load_kernel() -> None:
     p = kernel_params(derive(get_scenario("normal").params))
     K.integrate(K.METHOD_RKF45, p, np.zeros(4), 1e-3, 0.0, 1e-6, 1e-9, 1e-3, 0.0, 1000, 1e-3,
                 np.empty(K.N_OBS), np.full(1, np.nan), np.full(1, np.nan), np.empty(4), 0.0, 0.0,
-                np.empty((0, 4)))
+                np.empty((0, 4)), np.empty((0, K.N_SEC)), np.empty(0), np.empty(0))
     _KERNEL_LOADED = True
 
 

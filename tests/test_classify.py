@@ -10,7 +10,8 @@ import pytest
 
 import drillsweep
 from drillsweep import derive
-from drillsweep.classify import find_period, lyapunov_two_trajectory
+from drillsweep.classify import find_period
+from drillsweep.lyapunov import two_trajectory
 from drillsweep.errors import InputError
 
 
@@ -62,7 +63,7 @@ def test_two_trajectory_exponent_of_the_linear_case_converges_to_the_damping():
     expected = max(-c.c_a / (2 * c.m_a), -c.c_t / (2 * c.I_t))
     errors = []
     for t_end in (200.0, 600.0):
-        est = lyapunov_two_trajectory(params, t_end=t_end, transient=50.0, rtol=1e-10,
+        est = two_trajectory(params, t_end=t_end, transient=50.0, rtol=1e-10,
                                       atol=1e-12, d0=1e-6)
         errors.append(abs(est.value - expected))
         r = drillsweep.simulate(params, t_end=t_end, transient=50.0)
@@ -73,4 +74,4 @@ def test_two_trajectory_exponent_of_the_linear_case_converges_to_the_damping():
 
 def test_two_trajectory_refuses_a_window_too_short():
     with pytest.raises(InputError, match="intervals"):
-        lyapunov_two_trajectory("normal", t_end=2.0, transient=0.0, dt=0.5)
+        two_trajectory("normal", t_end=2.0, transient=0.0, dt=0.5)
