@@ -554,12 +554,15 @@ EXPM_ORDER = 10                    # its degree: remainder below 0.5^11 / 11! ~ 
 
 @njit(cache=True, error_model="numpy")
 def tangent_scales(p, out):
-    """The norm of a perturbation (x, x_dot, phi, phi_dot) [m, m/s, rad, rad/s]: divided by the
-    surface elevation s_0, the lobe velocity s_0 n_b omega_mr, 1 rad and omega_mr."""
+    """The norm of a perturbation (x, x_dot, phi, phi_dot) [m, m/s, rad, rad/s]: divided by
+    s_0, s_0 omega_a, 1 rad and omega_t, with the natural frequencies in contact
+    omega_a = sqrt((k_a + k_c) / m_a) and omega_t = sqrt(k_t / I_t). Each oscillator's norm then
+    stays nearly constant over a cycle (an energy norm), so the exponent converges as the
+    damping, not as the oscillation divided by the window."""
     out[0] = p[P_S_0]
-    out[1] = p[P_S_0] * p[P_N_B] * p[P_OMEGA]
+    out[1] = p[P_S_0] * math.sqrt((p[P_K_A] + p[P_K_C]) * p[P_INV_M_A])
     out[2] = 1.0
-    out[3] = p[P_OMEGA]
+    out[3] = math.sqrt(p[P_K_T] * p[P_INV_I_T])
 
 
 @njit(cache=True, error_model="numpy")

@@ -45,11 +45,11 @@ class LyapunovEstimate:
 
 
 def default_scales(params: Params) -> tuple[float, float, float, float]:
-    """The norm of a perturbation, per state component (x, x_dot, phi, phi_dot): the surface
-    elevation s_0 [m], the lobe velocity s_0 n_b omega_mr [m/s], 1 rad, omega_mr [rad/s]
-    (the kernel's :func:`~drillsweep._kernel.tangent_scales`)."""
+    """The norm of a perturbation (x, x_dot, phi, phi_dot), the kernel's
+    (:func:`~drillsweep._kernel.tangent_scales`): s_0 [m], s_0 omega_a [m/s], 1 rad,
+    omega_t [rad/s], with omega_a = sqrt((k_a + k_c) / m_a) and omega_t = sqrt(k_t / I_t)."""
     c = derive(params)
-    return (c.s_0, c.s_0 * c.n_b * c.omega_mr, 1.0, c.omega_mr)
+    return (c.s_0, c.s_0 * math.sqrt((c.k_a + c.k_c) / c.m_a), 1.0, c.omega_t)
 
 
 def two_trajectory(model: str | Params, settings: Settings | None = None, *,

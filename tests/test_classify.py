@@ -1,15 +1,11 @@
-"""Period detection on section points, and the two-trajectory Lyapunov estimate where the answer
-is known: with the contact held closed (F_b / k_c = 40 mm >> s_0 = 1 mm) and friction and cutting
-off (mu_e = mu_d = zeta = 0), the model is a damped linear torsional oscillator driving a damped
-linear axial one, whose largest exponent is max(-c_a / 2 m_a, -c_t / 2 I_t) (both underdamped)."""
+"""Period detection on section points; the two-trajectory estimator's input checks (its values
+are checked against the kernel's tangent in test_motion.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-import drillsweep
-from drillsweep import derive
 from drillsweep.classify import find_period
 from drillsweep.lyapunov import two_trajectory
 from drillsweep.errors import InputError
@@ -49,27 +45,6 @@ def test_find_period_refuses_bad_input():
         find_period(np.zeros((5, 3)), 1e-6)
     with pytest.raises(InputError, match="tolerance"):
         find_period(np.zeros((5, 4)), 0.0)
-
-
-def linear_case():
-    return drillsweep.scenario("length-sweep").params.replace(
-        F_b=1e6, mu_e=0.0, mu_d=0.0, zeta=0.0, l_dp=300.0)
-
-
-def test_two_trajectory_exponent_of_the_linear_case_converges_to_the_damping():
-    params = linear_case()
-    c = derive(params)
-    assert c.x_static > 20 * c.s_0                     # the contact stays closed
-    expected = max(-c.c_a / (2 * c.m_a), -c.c_t / (2 * c.I_t))
-    errors = []
-    for t_end in (200.0, 600.0):
-        est = two_trajectory(params, t_end=t_end, transient=50.0, rtol=1e-10,
-                                      atol=1e-12, d0=1e-6)
-        errors.append(abs(est.value - expected))
-        r = drillsweep.simulate(params, t_end=t_end, transient=50.0)
-        assert not r.bit_bounce and not r.stick_slip
-    assert errors[1] < errors[0]                        # converges as the window grows
-    assert errors[1] < 0.1 * abs(expected)
 
 
 def test_two_trajectory_refuses_a_window_too_short():
