@@ -146,6 +146,9 @@ def add_integration_options(p: argparse.ArgumentParser) -> None:
                    help="|phi_dot| below this counts as stuck [rad/s] (1e-3 = 10/eps)")
     p.add_argument("--transition", choices=("printed", "continuous"), default=None,
                    help="transition-band torque: Eq. 15 as printed, or continuous (MODEL-NOTES §3)")
+    p.add_argument("--classify", action="store_true", default=None,
+                   help="also classify the motion: lobe-passage section, Lyapunov exponent, "
+                        "periodic / quasi-periodic / chaotic / regular, settled or not")
     p.add_argument("--method", choices=tuple(_methods()), default=None,
                    help="stepper (default rkf45, the paper's; see the README for which to choose)")
 
@@ -158,7 +161,7 @@ def _methods() -> tuple[str, ...]:
 def integration_changes(args: argparse.Namespace) -> dict[str, object]:
     changes: dict[str, object] = {}
     for name in ("t_end", "transient", "rtol", "atol", "max_step", "stick_threshold", "transition",
-                 "method"):
+                 "method", "classify"):
         value = getattr(args, name, None)
         if value is not None:
             changes[name] = value
@@ -241,6 +244,8 @@ def _print_summary(name: str, r) -> None:
     print(f"  x            [{1e3 * r.x_min:.4g}, {1e3 * r.x_max:.4g}] mm")
     print(f"  phi_dot      [{r.phidot_min:.4g}, {r.phidot_max:.4g}] rad/s")
     print(f"  twist        mean {r.twist_mean:.4g} rad, amplitude {r.twist_amplitude:.4g} rad")
+    if r.settings.classify:
+        print(f"  motion       {r.attractor.describe()}")
     print(f"  steps        {r.steps} accepted, {r.rejected_steps} rejected, {r.wall_time:.3g} s wall")
 
 

@@ -262,6 +262,17 @@ def _check_out(out: str, args: argparse.Namespace, resumable: bool = True) -> No
         raise InputError(f"--resume: {out} does not exist")
 
 
+def classify_attributes(settings) -> dict[str, object]:
+    """How a classified result was classified (the thresholds of drillsweep.classify)."""
+    if not settings.classify:
+        return {}
+    from .classify import THRESHOLDS
+    from .provenance import canonical_json
+
+    return {"classify_thresholds_json": canonical_json(THRESHOLDS.to_dict()),
+            "max_sections": settings.max_sections}
+
+
 def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
     from .provenance import canonical_json, root_attributes
     from .units import lbf
@@ -273,7 +284,8 @@ def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
         "materials": spec.base.materials, "t_end": s.t_end, "transient": s.transient,
         "rtol": s.rtol, "atol": s.atol, "max_step": s.max_step,
         "stick_threshold": s.stick_threshold, "transition": s.transition,
-        "method": s.method, "max_peaks": s.max_peaks,
+        "method": s.method, "max_peaks": s.max_peaks, "classify": int(s.classify),
+        **classify_attributes(s),
         "initial_state": list(spec.initial_state),
         "params_json": canonical_json(spec.base.to_dict()),
         "groups_json": json.dumps([ln.name for ln in spec.lines]),

@@ -164,6 +164,33 @@ SWEEP_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
     ("final_state", "f8", "state", np.nan, "m, m/s, rad, rad/s", "final state (x, x_dot, phi, phi_dot), handed to a followed next point"),
     ("phi_mr_end", "f8", None, np.nan, "rad", "rotary-table angle at the end of the point"),
 )
+#: Per-point variables of a sweep made with ``classify`` (drillsweep.classify), after the others.
+CLASS_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
+    ("attractor_class", "i1", None, -1, "1", "class of the motion over the window (flag_meanings)"),
+    ("period", "i2", None, -1, "1", "period in lobe passages of a periodic point (0 none, -1 not computed)"),
+    ("lyapunov", "f8", None, np.nan, "1/s", "largest Lyapunov exponent over the window (tangent-linear)"),
+    ("lyapunov_stderr", "f8", None, np.nan, "1/s", "standard error of the exponent (window blocks)"),
+    ("settled", "i1", None, -1, "1", "same class and flags in both halves of the window (1 yes, 0 no)"),
+    ("n_sections", "i8", None, -1, "1", "lobe passages (psi = 0, phi_dot > 0) in the window"),
+    ("section_points", "f8", "section", np.nan, "s, m, m/s, rad, rad/s", "last lobe passages (t, x, x_dot, theta, phi_dot), NaN-padded"),
+)
+#: Section points kept per point in a sweep file (the last ones of the window).
+SECTION_KEEP = 32
+SECTION_COLUMNS = ("t", "x", "x_dot", "theta", "phi_dot")
+
+
+def class_meanings() -> str:
+    """The flag_meanings of ``attractor_class``: -1 not computed, then drillsweep.classify's."""
+    from .classify import CLASSES
+
+    return " ".join(("not_computed", *CLASSES))
+
+
+def variables_of(group) -> tuple[tuple[str, str, str | None, object, str, str], ...]:
+    """The per-point variables a sweep group holds (the classified ones only if it has them)."""
+    return SWEEP_VARIABLES + (CLASS_VARIABLES if "attractor_class" in group else ())
+
+
 #: Variables that differ between identical runs (timings): excluded from bitwise comparisons.
 NONDETERMINISTIC = ("wall_time",)
 STATUS_MEANINGS = "not_computed ok max_steps step_too_small nonfinite"
@@ -230,7 +257,7 @@ class SweepFile:
                 old_json = str(f.attrs.get("spec_json", "{}"))
                 for name, g in f.items():
                     if isinstance(g, h5py.Group):
-                        for var in (*(v[0] for v in SWEEP_VARIABLES), "done"):
+                        for var in (*(v[0] for v in variables_of(g)), "done"):
                             g[var][()]              # every dataset must read back
         except OSError as exc:
             raise InputError(f"cannot resume {path}: {exc}") from None
@@ -257,7 +284,7 @@ class SweepFile:
         if rows is None:
             g = self.f[line]
             rows = [(name, g[name].id, g[name].dtype, (1, *g[name].shape[1:]))
-                    for name in (*(v[0] for v in SWEEP_VARIABLES), "done")]
+                    for name in (*(v[0] for v in variables_of(g)), "done")]
             self._rows[line] = rows
         for name, dsid, dtype, shape in rows:
             value = 1 if name == "done" else rec[name]        # the done mark goes last
@@ -275,7 +302,7 @@ class SweepFile:
 
     def read_point(self, line: str, k: int) -> dict[str, object]:
         g = self.f[line]
-        return {name: g[name][k] for name, *_ in SWEEP_VARIABLES}
+        return {name: g[name][k] for name, *_ in variables_of(g)}
 
     def failed(self, lines: list[str]) -> list[tuple[str, float, str]]:
         from .simulate import Status
@@ -326,16 +353,23 @@ def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks:
     state = g.create_dataset("state", data=np.array(STATE_NAMES, dtype=h5py.string_dtype()))
     state.attrs["long_name"] = "state variable"
     state.make_scale("state")
-    for name, dtype, extra, fill, units, long_name in SWEEP_VARIABLES:
+    variables = SWEEP_VARIABLES
+    extra_dims = {"peak": (peak,), "state": (state,)}
+    if spec.settings.classify:
+        variables += CLASS_VARIABLES
+        section = make_scale(g, "section", np.arange(SECTION_KEEP, dtype=np.int64), "1",
+                             "index of a stored lobe passage (oldest first)")
+        column = g.create_dataset("section_column",
+                                  data=np.array(SECTION_COLUMNS, dtype=h5py.string_dtype()))
+        column.attrs["long_name"] = "section point component"
+        column.make_scale("section_column")
+        extra_dims["section"] = (section, column)
+    for name, dtype, extra, fill, units, long_name in variables:
         # contiguous and written in full now: later writes only overwrite bytes (SweepFile)
-        if extra is None:
-            ds = g.create_dataset(name, data=np.full(n, fill, dtype=dtype), fillvalue=fill)
-            attach(ds, coord)
-        else:
-            width = max_peaks if extra == "peak" else 4
-            ds = g.create_dataset(name, data=np.full((n, width), fill, dtype=dtype),
-                                  fillvalue=fill)
-            attach(ds, coord, peak if extra == "peak" else state)
+        dims = extra_dims[extra] if extra is not None else ()
+        shape = (n, *(d.shape[0] for d in dims))
+        ds = g.create_dataset(name, data=np.full(shape, fill, dtype=dtype), fillvalue=fill)
+        attach(ds, coord, *dims)
         ds.attrs["units"] = units
         ds.attrs["long_name"] = long_name
         ds.attrs["_FillValue"] = np.array(fill, dtype=dtype)
@@ -344,6 +378,10 @@ def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks:
         if name == "status":
             ds.attrs["flag_values"] = np.array([-1, 0, 1, 2, 3], dtype="i1")
             ds.attrs["flag_meanings"] = STATUS_MEANINGS
+        if name == "attractor_class":
+            meanings = class_meanings()
+            ds.attrs["flag_values"] = np.arange(-1, len(meanings.split()) - 1, dtype="i1")
+            ds.attrs["flag_meanings"] = meanings
     done = g.create_dataset("done", data=np.zeros(n, dtype="u1"), fillvalue=0)
     done.attrs["units"] = "1"
     done.attrs["long_name"] = "point finished and written (1) or not (0)"
@@ -460,7 +498,7 @@ def merge_shards(paths: list[str], out: str, overwrite: bool = False) -> dict[st
                             raise InputError(f"point {clash[0]} of {name} is done in both "
                                              f"{ordered[own[clash[0]]]} and {p} (overlapping)")
                         rows = np.flatnonzero(done)
-                        for var, *_ in SWEEP_VARIABLES:
+                        for var, *_ in variables_of(dst[name]):
                             dst[name][var][rows] = src[name][var][()][rows]
                         dst[name]["done"][rows] = 1
                         own[rows] = i

@@ -205,7 +205,23 @@ def point_record(result: Result) -> dict[str, object]:
     rec["phidot_peaks"] = np.asarray(result.peaks_phidot, dtype=np.float64)
     rec["initial_state"] = np.asarray(result.initial_state, dtype=np.float64)
     rec["final_state"] = np.asarray(result.final_state, dtype=np.float64)
+    if result.settings.classify:
+        rec.update(class_record(result))
     return rec
+
+
+def class_record(result: Result) -> dict[str, object]:
+    """The classified point's part of its record (store.CLASS_VARIABLES)."""
+    from .classify import CLASSES
+    from .store import SECTION_KEEP
+
+    att = result.attractor
+    sec = np.full((SECTION_KEEP, 5), np.nan)
+    last = att.section_points[-SECTION_KEEP:]
+    sec[:last.shape[0]] = last
+    return {"attractor_class": CLASSES.index(att.kind), "period": att.period or 0,
+            "lyapunov": att.lyapunov, "lyapunov_stderr": att.lyapunov_stderr,
+            "settled": int(att.settled), "n_sections": att.n_sections, "section_points": sec}
 
 
 def run_point(params: Params, settings: Settings, state: np.ndarray, phi_mr0: float
