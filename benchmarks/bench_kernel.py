@@ -121,11 +121,13 @@ def run_kernel(kmod, p: np.ndarray, st: Settings) -> dict:
     peaks_x = np.full(st.max_peaks, np.nan)
     peaks_pd = np.full(st.max_peaks, np.nan)
     y_final = np.empty(4)
+    # no section or tangent (a baseline kernel from before them takes no such arguments)
+    off = (np.empty((0, kmod.N_SEC)), np.empty(0), np.empty(0)) if hasattr(kmod, "N_SEC") else ()
     start = time.perf_counter()
     status = kmod.integrate(kmod.METHOD_RKF45, p, np.zeros(4), float(st.t_end), float(st.transient),
                             float(st.rtol), float(st.atol), float(st.max_step), 0.0, st.max_steps,
                             float(st.stick_threshold), obs, peaks_x, peaks_pd, y_final, 0.0, 0.0,
-                            np.empty((0, 4)))
+                            np.empty((0, 4)), *off)
     wall = time.perf_counter() - start
     return {"status": status, "wall": wall, "accepted": int(obs[K.O_N_ACCEPTED]),
             "rejected": int(obs[K.O_N_REJECTED]), "y_final": y_final, "obs": obs}
