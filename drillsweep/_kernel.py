@@ -98,7 +98,19 @@ O_H_MAX = 22         # largest accepted step [s]
 O_N_RHS = 23         # right-hand-side evaluations
 O_N_SECTION = 24     # lobe-passage section crossings in the window (all, not only the stored ones)
 O_LYAP_SUM = 25      # sum of the tangent's log growth over the window [1] (exponent = sum / window)
-N_OBS = 26
+O_N_CROSSED = 26     # lobe passages since t = 0 (with settle: the buffer they go into)
+O_T_WINDOW0 = 27     # start of the analysis window [s]: t_transient, or where the run settled
+O_SETTLED = 28       # 1 if the run stopped early on a periodic orbit (settle), else 0
+O_PERIOD = 29        # with settle: the period found [lobe passages] (0 none)
+N_OBS = 30
+
+# --- settle: stop early on a periodic orbit (float64[N_SETTLE]) --------------------------------
+SETTLE_ON = 0        # 1 to look for a settled periodic orbit, 0 not
+SETTLE_REPEATS = 1   # periods that must repeat (each crossing equal to the one p before)
+SETTLE_P_MAX = 2     # longest period looked for [lobe passages]
+SETTLE_TOL = 3       # 3..6: absolute tolerance of x, x_dot, theta, phi_dot at the section
+SETTLE_WINDOW = 7    # the window after settling: whole periods covering at least this [s]
+N_SETTLE = 8
 
 # --- lobe-passage section layout (float64[K, N_SEC], a ring buffer of the last K crossings) ----
 SEC_T = 0            # crossing time [s]
@@ -508,14 +520,14 @@ def _hermite_root(h, a, da, b, db, target):
 
 
 @njit(cache=True, error_model="numpy")
-def section(t0, h, s0, d0, s1, d1, p, t_transient, sections, obs):
+def section(t0, h, s0, d0, s1, d1, p, t_transient, sections, obs, i_count):
     """Record the lobe passages inside the accepted step [t0, t0 + h] (MODEL-NOTES §6).
 
     The section is psi = n_b phi mod 2 pi = 0 crossed with phi_dot > 0: phi rising through
     2 pi m / n_b. Each crossing is located on the cubic Hermite interpolant of phi, and the state
     there is read from the interpolants of x, x_dot and phi_dot (the latter from phi_ddot), with
     the twist theta = phi_mr - phi exact at phi = 2 pi m / n_b. Crossings at t >= t_transient go
-    into the ring buffer ``sections`` (the last K of the window) and are counted in obs.
+    into the ring buffer ``sections`` (the last K of them) and are counted in obs[i_count].
     """
     x0, xd0, phi0, pd0 = s0[0], s0[1], s0[2], s0[3]
     x1, xd1, phi1, pd1 = s1[0], s1[1], s1[2], s1[3]
@@ -536,13 +548,64 @@ def section(t0, h, s0, d0, s1, d1, p, t_transient, sections, obs):
         if pd <= 0.0:
             continue
         if cap > 0:
-            row = int(obs[O_N_SECTION]) % cap
+            row = int(obs[i_count]) % cap
             sections[row, SEC_T] = t
             sections[row, SEC_X] = hermite(theta, h, x0, dx0, x1, dx1)
             sections[row, SEC_XD] = hermite(theta, h, xd0, dxd0, xd1, dxd1)
             sections[row, SEC_TW] = p[P_PHI_MR0] + p[P_OMEGA] * t - target
             sections[row, SEC_PD] = pd
-        obs[O_N_SECTION] += 1.0
+        obs[i_count] += 1.0
+
+
+@njit(cache=True, error_model="numpy")
+def settled_period(buf, count, settle):
+    """(p, period time [s]) if the last (settle[SETTLE_REPEATS] + 1) p crossings in the ring
+    buffer ``buf`` (``count`` so far) repeat with some p <= settle[SETTLE_P_MAX]: in each of the
+    p residue classes the points spread by at most settle[SETTLE_TOL + c] in every component c
+    (a bound on the drift over all those periods, not only from one to the next); else (0, 0.0).
+    The smallest such p is returned."""
+    cap = buf.shape[0]
+    n_rep = int(settle[SETTLE_REPEATS])
+    for q in range(1, int(settle[SETTLE_P_MAX]) + 1):
+        if count < (n_rep + 1) * q or (n_rep + 1) * q > cap:
+            break
+        ok = True
+        for r in range(q):
+            for c in range(4):
+                lo = math.inf
+                hi = -math.inf
+                for j in range(n_rep + 1):
+                    v = buf[(count - 1 - r - j * q) % cap, SEC_X + c]
+                    lo = min(lo, v)
+                    hi = max(hi, v)
+                if hi - lo > settle[SETTLE_TOL + c]:
+                    ok = False
+                    break
+            if not ok:
+                break
+        if ok:
+            last = (count - 1) % cap
+            return q, buf[last, SEC_T] - buf[(count - 1 - q) % cap, SEC_T]
+    return 0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _restart_window(obs, obs_half, peaks_x, peaks_pd, delta, lyap_blocks, work, t_window0):
+    """Forget what the window observers saw (the run settled): they start again at t_window0."""
+    keep_h_min, keep_h_max, keep_crossed = obs[O_H_MIN], obs[O_H_MAX], obs[O_N_CROSSED]
+    _init_obs(obs)
+    obs[O_H_MIN], obs[O_H_MAX], obs[O_N_CROSSED] = keep_h_min, keep_h_max, keep_crossed
+    obs[O_T_WINDOW0] = t_window0
+    if obs_half.shape[0] > 0:
+        _init_obs(obs_half)
+    for i in range(peaks_x.shape[0]):
+        peaks_x[i] = np.nan
+    for i in range(peaks_pd.shape[0]):
+        peaks_pd[i] = np.nan
+    for c in range(4):
+        delta[c] = 0.5 * work[6, 0, c]
+    for i in range(lyap_blocks.shape[0]):
+        lyap_blocks[i] = 0.0
 
 
 # --- tangent-linear observer: the largest Lyapunov exponent (Benettin) -------------------------
@@ -702,7 +765,7 @@ def _sample(t0, h, s0, d0, s1, d1, last, sample_t0, sample_dt, samples, k):
 @njit(cache=True, error_model="numpy")
 def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, max_steps,
               stick_thr, obs, peaks_x, peaks_pd, y_final, sample_t0, sample_dt, samples,
-              sections, lyap_blocks, obs_half):
+              sections, lyap_blocks, obs_half, settle, settle_buf):
     """Integrate from t = 0 to t_end; fill obs, the peak ring buffers, y_final and samples.
 
     method: METHOD_RKF45. h_init <= 0 picks a first step from the initial slope.
@@ -711,9 +774,16 @@ def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, 
     lyap_blocks: float64[nb], the tangent's log growth per nb-th of the window (:func:`tangent`;
     nb = 0: no tangent); obs_half: float64[N_OBS] (or empty), the observers of the second half
     of the window alone. None of them changes the steps: results are the same with or without.
+    settle: float64[N_SETTLE]; with settle[SETTLE_ON], every lobe passage goes into the ring
+    buffer settle_buf (float64[M, N_SEC]) and, once they repeat (:func:`settled_period`), the
+    window restarts at that passage and the run ends whole periods later (at least
+    settle[SETTLE_WINDOW] s), possibly before t_transient; obs[O_T_WINDOW0] and O_SETTLED say so.
+    The steps up to that point are the same as without settle.
     Returns a STATUS_* code; obs[O_T_FINAL] and y_final hold where it stopped.
     """
     _init_obs(obs)
+    obs[O_T_WINDOW0] = t_transient
+    want_settle = settle[SETTLE_ON] != 0.0
     want_section = sections.shape[0] > 0
     want_tangent = lyap_blocks.shape[0] > 0
     want_half = obs_half.shape[0] > 0
@@ -793,12 +863,27 @@ def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, 
         n_acc += 1
         obs[O_H_MIN] = min(obs[O_H_MIN], h)
         obs[O_H_MAX] = max(obs[O_H_MAX], h)
+        if want_settle and obs[O_SETTLED] == 0.0:
+            before = obs[O_N_CROSSED]
+            section(t, h, s0, d0, s1, d1, p, 0.0, settle_buf, obs, O_N_CROSSED)
+            if obs[O_N_CROSSED] > before:
+                q, t_period = settled_period(settle_buf, int(obs[O_N_CROSSED]), settle)
+                if q > 0:        # settled: the window restarts at this passage
+                    t_c = settle_buf[(int(obs[O_N_CROSSED]) - 1) % settle_buf.shape[0], SEC_T]
+                    n_periods = max(1.0, math.ceil(settle[SETTLE_WINDOW] / t_period))
+                    t_transient = t_c
+                    t_end = min(t_end, max(t_c + n_periods * t_period, t + h))
+                    t_half = 0.5 * (t_transient + t_end)
+                    _restart_window(obs, obs_half, peaks_x, peaks_pd, delta, lyap_blocks, work,
+                                    t_c)
+                    obs[O_SETTLED] = 1.0
+                    obs[O_PERIOD] = q
         if t + h >= t_transient:   # observe's own first test, here to spare the call
             observe(t, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd)
             if want_half and t + h >= t_half:
                 observe(t, h, s0, d0, s1, d1, p, t_half, stick_thr, obs_half, no_peaks, no_peaks)
             if want_section:
-                section(t, h, s0, d0, s1, d1, p, t_transient, sections, obs)
+                section(t, h, s0, d0, s1, d1, p, t_transient, sections, obs, O_N_SECTION)
             if want_tangent:
                 tangent(t, h, s0, d0, s1, d1, p, t_transient, t_end, delta, lyap_blocks, work,
                         obs)

@@ -203,7 +203,7 @@ def attractor(result, th: Thresholds = THRESHOLDS) -> Attractor:
     sec = np.asarray(result.sections, dtype=np.float64)
     stderr = _stderr(blocks)
     kind, period = classify_window(sec, result.lyapunov, stderr, scales, s.rtol, decay, th)
-    t_half = 0.5 * (s.transient + s.t_end)
+    t_half = 0.5 * (result.window_start + result.t_reached)
     nb = blocks.shape[0] // 2
     halves = []
     for part, bl in ((sec[sec[:, 0] < t_half], blocks[:nb]), (sec[sec[:, 0] >= t_half], blocks[nb:])):

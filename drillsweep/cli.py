@@ -149,6 +149,9 @@ def add_integration_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--classify", action="store_true", default=None,
                    help="also classify the motion: lobe-passage section, Lyapunov exponent, "
                         "periodic / quasi-periodic / chaotic / regular, settled or not")
+    p.add_argument("--settle", action="store_true", default=None,
+                   help="stop early once the lobe passages repeat (a periodic orbit); the "
+                        "window becomes whole periods there (docs/MODEL.md)")
     p.add_argument("--method", choices=tuple(_methods()), default=None,
                    help="stepper (default rkf45, the paper's; see the README for which to choose)")
 
@@ -161,7 +164,7 @@ def _methods() -> tuple[str, ...]:
 def integration_changes(args: argparse.Namespace) -> dict[str, object]:
     changes: dict[str, object] = {}
     for name in ("t_end", "transient", "rtol", "atol", "max_step", "stick_threshold", "transition",
-                 "method", "classify"):
+                 "method", "classify", "settle"):
         value = getattr(args, name, None)
         if value is not None:
             changes[name] = value
@@ -233,8 +236,11 @@ def _save_trajectory(args: argparse.Namespace, result) -> None:
 
 def _print_summary(name: str, r) -> None:
     c = r.coefficients
+    settled = (f" (settled on a repeat of {r.settle_period} lobe passages)" if r.settled_early
+               else "")
     print(f"drillsweep simulate: {name}, materials {r.params.materials}, "
-          f"window [{r.settings.transient:g}, {r.settings.t_end:g}] s, status {r.status.name.lower()}")
+          f"window [{r.window_start:g}, {r.t_reached:g}] s{settled}, "
+          f"status {r.status.name.lower()}")
     print(f"  WOB {c.F_b / 1e3:.4g} kN, omega_mr {c.omega_mr:.5g} rad/s, "
           f"omega_t {c.omega_t:.5g} rad/s, l_dp {r.params.l_dp:g} m")
     print(f"  stick-slip   {'yes' if r.stick_slip else 'no':<4} (stuck {100 * r.stick_fraction:.3g} % "

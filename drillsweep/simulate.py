@@ -71,6 +71,13 @@ class Settings:
             exponent over the window, and classify the motion (:mod:`drillsweep.classify`);
             the steps, and so every other result, are the same either way.
         max_sections: how many of the last section points are kept (with ``classify``).
+        settle: stop early once the run has settled on a periodic orbit: when the last
+            ``settle_repeats`` periods of lobe passages (p <= 16 passages) each repeat the one
+            before within the period tolerance of :mod:`drillsweep.classify`, the analysis
+            window restarts at that passage and the run ends whole periods later, covering at
+            least ``settle_window`` s (possibly before ``transient``: ``Result.window_start``
+            says where the window began). Chaotic, quasi-periodic and slowly converging runs
+            never settle and run the full span.
         method: the stepper; ``"rkf45"``.
     """
 
@@ -85,6 +92,9 @@ class Settings:
     max_peaks: int = 64
     classify: bool = False
     max_sections: int = 256
+    settle: bool = False
+    settle_repeats: int = 5
+    settle_window: float = 10.0
     method: str = "rkf45"
 
     def __post_init__(self) -> None:
@@ -100,9 +110,14 @@ class Settings:
                              f"t_end={self.t_end!r} s")
         if self.rtol < 1e-13:
             raise InputError(f"rtol={self.rtol!r} is below what double precision can honour (1e-13)")
-        if not isinstance(self.classify, bool):
-            raise InputError(f"classify must be True or False, got {self.classify!r}")
-        for name in ("max_steps", "max_peaks", "max_sections"):
+        for name in ("classify", "settle"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if not (_is_number(self.settle_window) and math.isfinite(self.settle_window)
+                and self.settle_window > 0):
+            raise InputError(f"settle_window must be a positive number of seconds, "
+                             f"got {self.settle_window!r}")
+        for name in ("max_steps", "max_peaks", "max_sections", "settle_repeats"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise InputError(f"{name} must be a positive integer, got {v!r}")
@@ -202,6 +217,9 @@ class Result:
     lyapunov: float = math.nan   # largest exponent of the tangent over the window [1/s]
     lyapunov_blocks: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)
     half_flags: tuple = ()       # ((stick-slip, bit-bounce) of the first half, of the second)
+    window_start: float = math.nan  # where the analysis window began [s] (settle may move it)
+    settled_early: bool = False     # with settle: the run stopped early on a periodic orbit
+    settle_period: int = 0          # ... of this many lobe passages
 
     @property
     def ok(self) -> bool:
@@ -238,7 +256,9 @@ class Result:
             "status": self.status.name.lower(), "status_code": int(self.status),
             "message": self.status.message,
             "t_end": self.settings.t_end, "transient": self.settings.transient,
-            "t_reached": self.t_reached,
+            "t_reached": self.t_reached, "window_start": self.window_start,
+            **({"settled_early": self.settled_early, "settle_period": self.settle_period}
+               if self.settings.settle else {}),
             "x_max": self.x_max, "x_min": self.x_min,
             "x_dot_max": self.x_dot_max, "x_dot_min": self.x_dot_min,
             "phidot_max": self.phidot_max, "phidot_min": self.phidot_min,
@@ -383,13 +403,14 @@ def simulate(model: str | Params = "normal", *, settings: Settings | None = None
     sections = np.full((settings.max_sections if settings.classify else 0, K.N_SEC), np.nan)
     lyap_blocks = np.zeros(LYAP_BLOCKS if settings.classify else 0)
     obs_half = np.empty(K.N_OBS if settings.classify else 0)
+    settle, settle_buf = _settle_arrays(settings, coeffs)
     y_final = np.empty(4)
     start = time.perf_counter()
     code = K.integrate(METHODS[settings.method], p, y0, float(settings.t_end), float(settings.transient),
                        float(settings.rtol), float(settings.atol), float(settings.max_step), 0.0,
                        settings.max_steps, float(settings.stick_threshold), obs, peaks_x, peaks_pd,
                        y_final, float(sample_from), float(sample_dt or 0.0), samples, sections,
-                       lyap_blocks, obs_half)
+                       lyap_blocks, obs_half, settle, settle_buf)
     wall = time.perf_counter() - start
     trajectory = _trajectory(samples, sample_from, sample_dt, coeffs, phi_mr0) if sample_dt else None
     result = _result(params, coeffs, settings, y0, phi_mr0, Status(code), obs, peaks_x, peaks_pd,
@@ -437,14 +458,32 @@ def _result(params, coeffs, settings, y0, phi_mr0, status, obs, peaks_x, peaks_p
         steps=int(obs[K.O_N_ACCEPTED]), rejected_steps=int(obs[K.O_N_REJECTED]),
         rhs_evals=int(obs[K.O_N_RHS]), h_min=_finite_or_nan(obs[K.O_H_MIN]),
         h_max=_finite_or_nan(obs[K.O_H_MAX]), wall_time=wall, trajectory=trajectory,
+        window_start=float(obs[K.O_T_WINDOW0]), settled_early=bool(obs[K.O_SETTLED]),
+        settle_period=int(obs[K.O_PERIOD]),
     )
+
+
+def _settle_arrays(settings: Settings, c: Coefficients) -> tuple[np.ndarray, np.ndarray]:
+    """The kernel's settle configuration and buffer (off: zeros and an empty buffer)."""
+    settle = np.zeros(K.N_SETTLE)
+    if not settings.settle:
+        return settle, np.empty((0, K.N_SEC))
+    from .classify import THRESHOLDS, period_tolerance, section_scales
+
+    settle[K.SETTLE_ON] = 1.0
+    settle[K.SETTLE_REPEATS] = settings.settle_repeats
+    settle[K.SETTLE_P_MAX] = THRESHOLDS.p_max
+    tol = period_tolerance(section_scales(c.s_0, c.n_b, c.omega_mr), settings.rtol)
+    settle[K.SETTLE_TOL:K.SETTLE_TOL + 4] = tol
+    settle[K.SETTLE_WINDOW] = settings.settle_window
+    return settle, np.full(((settings.settle_repeats + 1) * THRESHOLDS.p_max, K.N_SEC), np.nan)
 
 
 def _motion(obs, sections, lyap_blocks, obs_half, settings: Settings) -> dict[str, object]:
     """The section points in time order, the exponents, and the flags of each half window."""
     n = int(obs[K.O_N_SECTION])
     window = obs[K.O_WINDOW]
-    block = (settings.t_end - settings.transient) / max(lyap_blocks.shape[0], 1)
+    block = (obs[K.O_T_FINAL] - obs[K.O_T_WINDOW0]) / max(lyap_blocks.shape[0], 1)
     # the second half is observed alone; the first half's time integrals are the difference
     tiny = 1e-12 * max(window, 1.0)
     stuck_1 = obs[K.O_STICK_TIME] - obs_half[K.O_STICK_TIME] > tiny
@@ -485,7 +524,8 @@ def _load_kernel() -> None:
     p = kernel_params(derive(get_scenario("normal").params))
     K.integrate(K.METHOD_RKF45, p, np.zeros(4), 1e-3, 0.0, 1e-6, 1e-9, 1e-3, 0.0, 1000, 1e-3,
                 np.empty(K.N_OBS), np.full(1, np.nan), np.full(1, np.nan), np.empty(4), 0.0, 0.0,
-                np.empty((0, 4)), np.empty((0, K.N_SEC)), np.empty(0), np.empty(0))
+                np.empty((0, 4)), np.empty((0, K.N_SEC)), np.empty(0), np.empty(0), np.zeros(K.N_SETTLE),
+                np.empty((0, K.N_SEC)))
     _KERNEL_LOADED = True
 
 

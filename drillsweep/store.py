@@ -163,6 +163,9 @@ SWEEP_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
     ("phi_mr0", "f8", None, np.nan, "rad", "rotary-table angle at the start of the point"),
     ("final_state", "f8", "state", np.nan, "m, m/s, rad, rad/s", "final state (x, x_dot, phi, phi_dot), handed to a followed next point"),
     ("phi_mr_end", "f8", None, np.nan, "rad", "rotary-table angle at the end of the point"),
+    ("window_start", "f8", None, np.nan, "s", "start of the analysis window (transient, or where the point settled)"),
+    ("t_reached", "f8", None, np.nan, "s", "end of the point's run (t_end, or earlier when it settled)"),
+    ("settled_early", "i1", None, -1, "1", "stopped early on a repeat of the lobe passages (settle; 1 yes, 0 no)"),
 )
 #: Per-point variables of a sweep made with ``classify`` (drillsweep.classify), after the others.
 CLASS_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (

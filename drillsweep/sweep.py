@@ -186,9 +186,9 @@ def build_spec(sweep: str, base: Params, settings: Settings, wobs_N: list[float]
 POINT_SCALARS = (
     "x_max", "x_min", "x_dot_max", "x_dot_min", "phidot_max", "phidot_min", "twist_mean",
     "twist_amplitude", "stick_fraction", "contact_loss_fraction", "x_peak_max", "phidot_peak_max",
-    "phi_mr0", "phi_mr_end", "wall_time",
+    "phi_mr0", "phi_mr_end", "wall_time", "window_start", "t_reached",
 )
-POINT_FLAGS = ("stick_slip", "bit_bounce")
+POINT_FLAGS = ("stick_slip", "bit_bounce", "settled_early")
 POINT_COUNTS = ("n_peaks_x", "n_peaks_phidot", "steps", "rejected_steps")
 
 

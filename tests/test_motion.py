@@ -154,3 +154,45 @@ def test_rules_quasi_periodic_needs_a_long_window_and_no_decay():
     # the same curve shrinking at the damping rate: a slow approach, not a torus
     decaying = torus * np.exp(-0.003 * 0.7 * np.arange(n))[:, None]
     assert classify_window(rows(decaying), 0.0, 0.001, SCALES, 1e-8, 0.003)[0] == "regular"
+
+
+# --- settle: stop early on a periodic orbit ---------------------------------------------------
+
+OBSERVABLES = ("x_max", "x_min", "x_dot_max", "phidot_max", "phidot_min", "twist_mean")
+
+
+@pytest.mark.parametrize("l_dp", [300.0, 380.0])
+def test_settle_stops_early_on_a_periodic_point_with_the_same_observables(l_dp):
+    kw = dict(l_dp=l_dp, t_end=1500.0, transient=1400.0)
+    full = simulate("length-sweep", **kw)
+    early = simulate("length-sweep", settle=True, **kw)
+    assert early.settled_early and early.settle_period >= 1
+    assert early.t_reached < 1400.0 and early.window_start < early.t_reached
+    assert early.t_reached - early.window_start >= early.settings.settle_window
+    assert early.steps < full.steps
+    for name in OBSERVABLES:
+        assert getattr(early, name) == pytest.approx(getattr(full, name), rel=2e-4), name
+    assert early.stick_slip == full.stick_slip and early.bit_bounce == full.bit_bounce
+    # the steps up to the stop are those of a run ending there
+    cut = simulate("length-sweep", l_dp=l_dp, t_end=early.t_reached, transient=0.0)
+    np.testing.assert_array_equal(cut.final_state, early.final_state)
+
+
+def test_settle_leaves_a_chaotic_point_alone():
+    kw = dict(l_dp=780.0, t_end=1500.0, transient=1400.0)
+    full = simulate("length-sweep", **kw)
+    tried = simulate("length-sweep", settle=True, **kw)
+    assert not tried.settled_early and tried.window_start == 1400.0
+    a, b = full.metrics(), tried.metrics()
+    for m in (a, b):
+        m.pop("wall_time")
+    assert b.pop("settled_early") is False and b.pop("settle_period") == 0
+    assert a == b
+
+
+def test_settle_with_classify_classifies_the_settled_window():
+    r = simulate("length-sweep", l_dp=300.0, t_end=1500.0, transient=1400.0, settle=True,
+                 classify=True)
+    assert r.settled_early
+    assert r.sections[0, 0] >= r.window_start and r.sections[-1, 0] <= r.t_reached
+    assert r.attractor.kind == "periodic"
