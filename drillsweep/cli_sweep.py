@@ -390,8 +390,9 @@ def attractors_job(args: argparse.Namespace) -> Job:
                 "sample_dt": args.sample_dt, "sample_from": sample_from}
         write_attractors(args.out, results, args.scenario, spec, overwrite=True)
         for ic, r in zip(args.ics, results):
+            motion = f"; {r.attractor.describe()}" if r.settings.classify else ""
             print(f"ic {ic}: stick-slip {r.stick_slip}, bit-bounce {r.bit_bounce}, "
-                  f"x_max {1e3 * r.x_max:.4g} mm, phidot_max {r.phidot_max:.4g} rad/s",
+                  f"x_max {1e3 * r.x_max:.4g} mm, phidot_max {r.phidot_max:.4g} rad/s{motion}",
                   file=sys.stderr)
         print(f"wrote {args.out}", file=sys.stderr)
         return EXIT_OK if all(r.ok for r in results) else EXIT_FAILED_POINTS
@@ -623,6 +624,8 @@ def cmd_info(args: argparse.Namespace) -> int:
         print(f"  {g['group']}: {g['points']} points of {g['coordinate']} "
               f"{g['first']:g} .. {g['last']:g}, done {g['done']}, failed {g['failed']}, "
               f"stick-slip {g['stick_slip']}, bit-bounce {g['bit_bounce']}")
+        if "classes" in g:
+            print("    classes: " + ", ".join(f"{k} {v}" for k, v in g["classes"].items() if v))
     if "samples" in s:
         print(f"  samples: {s['samples']}")
     return EXIT_OK

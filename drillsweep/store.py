@@ -439,11 +439,23 @@ def summarize(path: str | os.PathLike) -> dict[str, object]:
                 "done": int(done.sum()), "failed": int(np.count_nonzero(done & (status > 0))),
                 "stick_slip": int(np.count_nonzero(done & (g["stick_slip"][()] == 1))),
                 "bit_bounce": int(np.count_nonzero(done & (g["bit_bounce"][()] == 1))),
+                **_class_counts(g, done),
             })
         out["groups"] = groups
         if out["kind"] == "trajectory" and "t" in f:
             out["samples"] = int(f["t"].shape[0])
         return out
+
+
+def _class_counts(g: h5py.Group, done: np.ndarray) -> dict[str, object]:
+    """{"classes": {class: count}} of the done points of a classified group, else {}."""
+    if "attractor_class" not in g:
+        return {}
+    from .classify import CLASSES
+
+    codes = g["attractor_class"][()]
+    return {"classes": {name: int(np.count_nonzero(done & (codes == i)))
+                        for i, name in enumerate(CLASSES)}}
 
 
 def merge_shards(paths: list[str], out: str, overwrite: bool = False) -> dict[str, int]:
