@@ -279,7 +279,13 @@ def jacobian_matrix(t, y, p, out):
     For tests and for external solvers (SciPy's LSODA, Radau, BDF); the steppers use
     :func:`jacobian`'s scalars directly.
     """
-    j10, j11, j12, j13, j30, j32, j33, ft3 = jacobian(t, y[0], y[1], y[2], y[3], p)
+    return _fill_jacobian(t, y[0], y[1], y[2], y[3], p, out)
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_jacobian(t, x, x_dot, phi, phi_dot, p, out):
+    """df/dy at (t, y) as a full 4x4 matrix into ``out``; returns df/dt's last entry."""
+    j10, j11, j12, j13, j30, j32, j33, ft3 = jacobian(t, x, x_dot, phi, phi_dot, p)
     for i in range(4):
         for j in range(4):
             out[i, j] = 0.0
@@ -631,18 +637,10 @@ def tangent_scales(p, out):
 @njit(cache=True, error_model="numpy")
 def _jacobian_at(theta, tau, h, s0, d0, s1, d1, p, out):
     """df/dy (4x4 into out) at the state the Hermite interpolants give at theta, time tau."""
-    y0 = hermite(theta, h, s0[0], d0[0], s1[0], d1[0])
-    y1 = hermite(theta, h, s0[1], d0[1], s1[1], d1[1])
-    y2 = hermite(theta, h, s0[2], d0[2], s1[2], d1[2])
-    y3 = hermite(theta, h, s0[3], d0[3], s1[3], d1[3])
-    j10, j11, j12, j13, j30, j32, j33, _ = jacobian(tau, y0, y1, y2, y3, p)
-    for i in range(4):
-        for j in range(4):
-            out[i, j] = 0.0
-    out[0, 1] = 1.0
-    out[1, 0], out[1, 1], out[1, 2], out[1, 3] = j10, j11, j12, j13
-    out[2, 3] = 1.0
-    out[3, 0], out[3, 2], out[3, 3] = j30, j32, j33
+    _fill_jacobian(tau, hermite(theta, h, s0[0], d0[0], s1[0], d1[0]),
+                   hermite(theta, h, s0[1], d0[1], s1[1], d1[1]),
+                   hermite(theta, h, s0[2], d0[2], s1[2], d1[2]),
+                   hermite(theta, h, s0[3], d0[3], s1[3], d1[3]), p, out)
 
 
 @njit(cache=True, error_model="numpy")
