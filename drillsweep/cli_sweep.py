@@ -263,6 +263,17 @@ def _check_out(out: str, args: argparse.Namespace, resumable: bool = True) -> No
         raise InputError(f"--resume: {out} does not exist")
 
 
+def classify_attributes(settings) -> dict[str, object]:
+    """How a classified result was classified (the thresholds of drillsweep.classify)."""
+    if not settings.classify:
+        return {}
+    from .classify import THRESHOLDS
+    from .provenance import canonical_json
+
+    return {"classify_thresholds_json": canonical_json(THRESHOLDS.to_dict()),
+            "max_sections": settings.max_sections}
+
+
 def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
     from .provenance import canonical_json, root_attributes
     from .units import lbf
@@ -274,7 +285,8 @@ def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
         "materials": spec.base.materials, "t_end": s.t_end, "transient": s.transient,
         "rtol": s.rtol, "atol": s.atol, "max_step": s.max_step,
         "stick_threshold": s.stick_threshold, "transition": s.transition,
-        "method": s.method, "max_peaks": s.max_peaks,
+        "method": s.method, "max_peaks": s.max_peaks, "classify": int(s.classify),
+        **classify_attributes(s),
         "initial_state": list(spec.initial_state),
         "params_json": canonical_json(spec.base.to_dict()),
         "groups_json": json.dumps([ln.name for ln in spec.lines]),
@@ -381,8 +393,9 @@ def attractors_job(args: argparse.Namespace) -> Job:
                 "sample_dt": args.sample_dt, "sample_from": sample_from}
         write_attractors(args.out, results, args.scenario, spec, overwrite=True)
         for ic, r in zip(args.ics, results):
+            motion = f"; {r.attractor.describe()}" if r.settings.classify else ""
             print(f"ic {ic}: stick-slip {r.stick_slip}, bit-bounce {r.bit_bounce}, "
-                  f"x_max {1e3 * r.x_max:.4g} mm, phidot_max {r.phidot_max:.4g} rad/s",
+                  f"x_max {1e3 * r.x_max:.4g} mm, phidot_max {r.phidot_max:.4g} rad/s{motion}",
                   file=sys.stderr)
         print(f"wrote {args.out}", file=sys.stderr)
         return EXIT_OK if all(r.ok for r in results) else EXIT_FAILED_POINTS
@@ -614,6 +627,8 @@ def cmd_info(args: argparse.Namespace) -> int:
         print(f"  {g['group']}: {g['points']} points of {g['coordinate']} "
               f"{g['first']:g} .. {g['last']:g}, done {g['done']}, failed {g['failed']}, "
               f"stick-slip {g['stick_slip']}, bit-bounce {g['bit_bounce']}")
+        if "classes" in g:
+            print("    classes: " + ", ".join(f"{k} {v}" for k, v in g["classes"].items() if v))
     if "samples" in s:
         print(f"  samples: {s['samples']}")
     return EXIT_OK
