@@ -1155,39 +1155,6 @@ def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peak
 
 
 @njit(cache=True, error_model="numpy")
-def hermite_slope(theta, h, a, da, b, db):
-    """d/dt of the cubic Hermite interpolant on [0, h] at theta in [0, 1]."""
-    t2 = theta * theta
-    return ((6.0 * t2 - 6.0 * theta) * (a - b) / h + (3.0 * t2 - 4.0 * theta + 1.0) * da
-            + (3.0 * t2 - 2.0 * theta) * db)
-
-
-@njit(cache=True, error_model="numpy")
-def _hermite_root(h, a, da, b, db, target):
-    """theta in [0, 1] where the cubic Hermite interpolant equals target, given that it is
-    below target at theta = 0 and not below at theta = 1: Newton steps kept inside a shrinking
-    bracket, bisection when Newton leaves it; converged to round-off of theta."""
-    lo, hi = 0.0, 1.0
-    fa = a - target
-    fb = b - target
-    theta = fa / (fa - fb) if fa != fb else 0.5      # secant start
-    for _ in range(60):
-        v = hermite(theta, h, a, da, b, db) - target
-        if v < 0.0:
-            lo = theta
-        else:
-            hi = theta
-        slope = hermite_slope(theta, h, a, da, b, db) * h
-        nxt = theta - v / slope if slope != 0.0 else -1.0
-        if not lo < nxt < hi:
-            nxt = 0.5 * (lo + hi)
-        if abs(nxt - theta) <= 4.0 * UNIT_ROUNDOFF or hi - lo <= 4.0 * UNIT_ROUNDOFF:
-            return nxt
-        theta = nxt
-    return theta
-
-
-@njit(cache=True, error_model="numpy")
 def section(t0, h, s0, d0, s1, d1, p, t_transient, sections, obs, i_count):
     """Record the lobe passages inside the accepted step [t0, t0 + h] (MODEL-NOTES §6).
 
@@ -1208,7 +1175,7 @@ def section(t0, h, s0, d0, s1, d1, p, t_transient, sections, obs, i_count):
     cap = sections.shape[0]
     for m in range(int(m0) + 1, int(m1) + 1):       # levels crossed upwards in this step
         target = m * lobe
-        theta = _hermite_root(h, phi0, pd0, phi1, pd1, target)
+        theta = _hermite_root(0.0, 1.0, phi0 - target, target, h, phi0, pd0, phi1, pd1)
         t = t0 + theta * h
         if t < t_transient:
             continue
