@@ -6,7 +6,9 @@
 
 Without ``--figure`` the file's ``kind`` decides: trajectory -> scenario (Figs 2-8), length sweep
 -> length (Figs 9, 12-14), frequency sweep -> frequency (Fig 15), attractors file or two
-trajectory files -> attractors (Fig 11). ``enlargement`` (Fig 10) needs ``--xlim``.
+trajectory files -> attractors (Fig 11). ``enlargement`` (Fig 10) needs ``--xlim``. ``orbit``
+draws the section points of a sweep made with ``--classify`` (an orbit diagram), coloured by
+attractor class.
 matplotlib is imported only when the command runs.
 """
 
@@ -21,7 +23,8 @@ from .errors import InputError
 
 #: Output formats the figure can be written in (by extension).
 FORMATS = ("png", "pdf", "svg")
-FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors")  # = plot.FIGURES
+FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors",
+           "orbit")  # = plot.FIGURES
 
 
 def parse_range(text: str) -> tuple[float, float]:
@@ -103,7 +106,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                     "--figure the file's kind decides: trajectory -> scenario (Figs 2-8), "
                     "length sweep -> length (Figs 9, 12-14), frequency sweep -> frequency "
                     "(Fig 15), attractors file or several trajectory files -> attractors "
-                    "(Fig 11); enlargement (Fig 10) needs --xlim.")
+                    "(Fig 11); enlargement (Fig 10) needs --xlim; orbit (an orbit diagram "
+                    "of the section points, coloured by attractor class) needs a sweep made "
+                    "with --classify.")
     p.add_argument("files", nargs="+", metavar="FILE.h5", help="drillsweep HDF5 file(s)")
     p.add_argument("--figure", choices=FIGURES, default=None,
                    help="figure kind (default: the natural one for the file)")
@@ -119,7 +124,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--overlay", action="store_true",
                    help="attractors: overlay the runs in one row instead of one row per run")
     p.add_argument("--rpm-axis", action="store_true",
-                   help="frequency: add a secondary RPM axis on top")
+                   help="frequency, orbit of a frequency sweep: add a secondary RPM axis on "
+                        "top")
     p.add_argument("--out", required=True, metavar="FIG.png|.pdf|.svg",
                    help="output image; the format follows the extension")
     p.add_argument("--dpi", type=_dpi_arg, default=150.0, help="resolution of .png output (150)")

@@ -6,7 +6,7 @@ Three layers, so that a notebook can take any of them:
   :func:`read_runs`;
 * Axes-level functions that draw on an ``Axes`` they are given and return what they drew:
   :func:`plot_phase_portrait`, :func:`plot_time_history`, :func:`plot_sweep_line`,
-  :func:`plot_regime_markers`;
+  :func:`plot_regime_markers`, :func:`plot_orbit`, :func:`plot_class_strip`;
 * one ``figure_*`` function per figure kind, which makes a :class:`matplotlib.figure.Figure`
   (or fills one passed as ``fig=``), lays out the panels and adds a footer naming the file, the
   material set, the span and the discarded transient:
@@ -19,6 +19,7 @@ Three layers, so that a notebook can take any of them:
   figure_enlargement      Fig 10                sweep, ``sweep="length"``, an l_dp range
   figure_attractors       Fig 11                attractors file, or several trajectories
   figure_frequency        Fig 15                sweep, ``sweep="frequency"``
+  figure_orbit            (orbit diagram)       sweep made with ``--classify``
   ======================  ====================  ======================================
 
 Conventions (the paper's look): stick-slip is an open green circle and bit-bounce a small blue
@@ -29,6 +30,12 @@ Section 4.2; the caption of Fig 15 swaps the two). Only points with ``done == 1`
 ``status == 0`` are drawn. The plotted amplitude is the highest local maximum in the analysis
 window (``x_peak_max``, ``phidot_peak_max``), or the highest value (``x_max``, ``phidot_max``)
 where the window held no interior maximum (a motion that has settled).
+
+Classified sweeps (made with ``--classify``) add the attractor class of each point: the length,
+enlargement and frequency figures get a thin strip above each panel, one cell per point coloured
+by class (:data:`CLASS_COLORS`, colour-blind safe, in drillsweep.classify.CLASSES order; two
+strips, increasing speed below decreasing, in frequency panels), and ``figure_orbit`` draws the
+stored lobe-passage section points of every value (ChaosTools' orbit diagram) in those colours.
 
 Units on the axes: x in mm, x_dot in mm/s, l_dp in m, angles in rad, phi_dot and omega_mr in
 rad/s (an RPM axis on top is optional). Files are SI; the conversions happen only here.
@@ -49,6 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .classify import CLASSES
 from .errors import InputError
 
 #: Metres to millimetres (x, x_dot and the gap are drawn in mm, mm/s).
@@ -66,7 +74,27 @@ DOWN_STYLE = {"color": "tab:red", "linestyle": "--"}
 SURFACE_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 0.9}
 
 #: Figure kinds known to :func:`make_figure` and the ``plot`` subcommand.
-FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors")
+FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors", "orbit")
+
+#: One colour per attractor class, in drillsweep.classify.CLASSES order (Okabe & Ito's
+#: colour-blind-safe palette; "regular, not yet periodic" a lighter blue than periodic).
+CLASS_COLORS = {"periodic": "#0072B2", "quasi-periodic": "#009E73", "chaotic": "#D55E00",
+                "regular": "#56B4E9", "unclassified": "#999999"}
+#: Colour of a class this version does not know (a file from a newer drillsweep).
+OTHER_CLASS_COLOR = "#CC79A7"
+#: Class strips above a panel [points]: gap (clear of the regime markers on the top axis),
+#: height of one strip, space between stacked strips.
+STRIP_GAP, STRIP_HEIGHT, STRIP_SPACE = 5.0, 6.0, 2.0
+#: Section components an orbit diagram can show: (column, factor SI -> plot units, label).
+ORBIT_QUANTITY = {"x": ("x", MM_PER_M, r"$x$ at the section [mm]"),
+                  "x_dot": ("x_dot", MM_PER_M, r"$\dot x$ at the section [mm/s]"),
+                  "theta": ("theta", 1.0, r"twist $\theta$ at the section [rad]"),
+                  "phi_dot": ("phi_dot", 1.0, r"$\dot\phi$ at the section [rad/s]")}
+#: Markers of the orbit diagram: (marker, size) of a length sweep's lines, of increasing and of
+#: decreasing rotary speed; the two directions also sit a little left / right of each value.
+ORBIT_MARKERS = {"line": ("o", 1.8), "up": ("^", 2.6), "down": ("v", 2.6)}
+#: The offset of the up (left) and down (right) dots, as a fraction of the smallest step.
+ORBIT_OFFSET = 0.2
 
 COORD_LABEL = {"l_dp": r"drill-pipe length $l_{dp}$ [m]",
                "omega_mr": r"rotary speed $\omega_{mr}$ [rad/s]"}
@@ -315,6 +343,8 @@ class SweepLine:
     coordinate: str
     coord: np.ndarray
     data: dict = field(repr=False)
+    #: name of each attractor_class code >= 0 (from its flag_meanings), () if not classified
+    class_names: tuple = ()
 
     @property
     def wob_N(self) -> float:
@@ -369,6 +399,33 @@ class SweepLine:
         keep = np.isfinite(p.ravel())
         return c[keep], p.ravel()[keep]
 
+    @property
+    def classified(self) -> bool:
+        """Whether the line holds class variables (its sweep was made with ``--classify``)."""
+        return "attractor_class" in self.data and "section_points" in self.data
+
+    def classes(self) -> np.ndarray:
+        """Class name per point (``""`` where not classified or not a good point)."""
+        codes = np.asarray(self.var("attractor_class"), dtype=int)
+        names = self.class_names or CLASSES
+        out = np.array([names[c] if 0 <= c < len(names) else "" for c in codes], dtype=object)
+        out[~self.ok] = ""
+        return out
+
+    def sections(self, quantity: str = "x") -> np.ndarray:
+        """One component of the stored section points, shape (n_points, kept), SI; NaN-padded,
+        NaN for points that are not good or not classified."""
+        column = _section_column(quantity)
+        from .store import SECTION_COLUMNS
+
+        names = [str(_plain(v)) for v in self.data.get("section_column", SECTION_COLUMNS)]
+        if column not in names:
+            raise InputError(f"sweep group {self.name!r} stores no section component {column!r}")
+        pts = np.asarray(self.var("section_points"), dtype=float)
+        values = pts.reshape(self.coord.size, -1, len(names))[:, :, names.index(column)].copy()
+        values[self.classes() == ""] = np.nan
+        return values
+
     def describe(self) -> str:
         """'restarted', 'followed', plus 'decreasing' for a downward line."""
         ic = {"restarted": "restarted from the zero state",
@@ -394,6 +451,17 @@ class SweepData:
         return [self.lines[n] for n in chosen]
 
 
+def _class_names(ds) -> tuple[str, ...]:
+    """Names of the codes 0, 1, ... of an ``attractor_class`` dataset, from its flag_values and
+    flag_meanings (CF); drillsweep.classify's CLASSES if it carries none."""
+    values = np.ravel(ds.attrs.get("flag_values", []))
+    meanings = str(_plain(ds.attrs.get("flag_meanings", ""))).split()
+    if len(values) != len(meanings) or not meanings:
+        return CLASSES
+    by_code = {int(v): m for v, m in zip(values, meanings) if int(v) >= 0}
+    return tuple(by_code.get(i, "") for i in range(max(by_code, default=-1) + 1))
+
+
 def read_sweep(path: str | os.PathLike) -> SweepData:
     """Read every line of a sweep file into memory (they are small: one row per point)."""
     with _open(path) as f:
@@ -411,13 +479,105 @@ def read_sweep(path: str | os.PathLike) -> SweepData:
                                  f"{coordinate or 'l_dp/omega_mr'}")
             data = {k: g[k][()] for k in g if hasattr(g[k], "shape")}
             coord = np.asarray(data.pop(coordinate), dtype=float)
-            lines[name] = SweepLine(name, gattrs, coordinate, coord, data)
+            names = _class_names(g["attractor_class"]) if "attractor_class" in g else ()
+            lines[name] = SweepLine(name, gattrs, coordinate, coord, data, names)
     if not lines:
         raise InputError(f"{path} holds no sweep lines")
     return SweepData(str(path), attrs, lines)
 
 
 # --- Axes-level functions ------------------------------------------------------------------------
+
+def class_color(name: str) -> str:
+    """The colour of an attractor class (:data:`CLASS_COLORS`)."""
+    return CLASS_COLORS.get(name, OTHER_CLASS_COLOR)
+
+
+def _section_column(q: str) -> str:
+    q = "phi_dot" if q == "phidot" else q
+    if q not in ORBIT_QUANTITY:
+        raise InputError(f"unknown section quantity {q!r} (known: {', '.join(ORBIT_QUANTITY)})")
+    return q
+
+
+def plot_orbit(ax, line: SweepLine, quantity: str = "x", *, offset: float = 0.0,
+               marker: str = ORBIT_MARKERS["line"][0],
+               markersize: float = ORBIT_MARKERS["line"][1], **line_kw) -> dict:
+    """Orbit diagram of one sweep line: every stored section point of each value as a dot.
+
+    The dots of a value sit at its coordinate (plus ``offset``, in data units) and are coloured
+    by the point's attractor class (:data:`CLASS_COLORS`); points that are not good (failed, not
+    done) or not classified are left out.
+
+    Args:
+        ax: the Axes.
+        line: a :class:`SweepLine` of a sweep made with ``--classify``.
+        quantity: a section component: ``"x"`` (drawn in mm), ``"x_dot"`` (mm/s), ``"theta"``
+            (rad), ``"phi_dot"`` (rad/s).
+
+    Returns:
+        ``{class name: Line2D}`` for the classes present, in CLASSES order (gid ``"orbit"``,
+        label the class name).
+    """
+    if not line.classified:
+        raise InputError(f"sweep group {line.name!r} holds no attractor classes; rerun the sweep "
+                         "with --classify")
+    column, scale, _ = ORBIT_QUANTITY[_section_column(quantity)]
+    values = line.sections(column) * scale
+    classes = line.classes()
+    order = np.argsort(line.coord, kind="stable")
+    known = [c for c in CLASSES if c in set(classes)]
+    others = sorted(set(classes) - set(CLASSES) - {""})
+    out: dict = {}
+    for name in known + others:
+        rows = order[classes[order] == name]
+        v = values[rows]
+        keep = np.isfinite(v)
+        if not keep.any():
+            continue
+        x = np.broadcast_to(line.coord[rows, None] + offset, v.shape)[keep]
+        kw = {"linestyle": "none", "marker": marker, "markersize": markersize,
+              "markeredgewidth": 0.0, "color": class_color(name)} | line_kw
+        (out[name],) = ax.plot(x, v[keep], label=name, gid="orbit", **kw)
+    return out
+
+
+def _cell_edges(c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Left and right edges of the cells around sorted values c (midway between neighbours)."""
+    if c.size == 1:
+        half = max(abs(float(c[0])) * 0.01, 0.5)
+        return c - half, c + half
+    mid = 0.5 * (c[1:] + c[:-1])
+    left = np.concatenate(([c[0] - (mid[0] - c[0])], mid))
+    right = np.concatenate((mid, [c[-1] + (c[-1] - mid[-1])]))
+    return left, right
+
+
+def plot_class_strip(ax, line: SweepLine):
+    """A band of cells, one per point of ``line`` in its Axes' x units, coloured by class.
+
+    Each cell spans midway to the neighbouring values; not good or not classified points are
+    left transparent. The cells do not change the data limits (so a strip sharing x with a
+    panel does not widen it). The Axes' y is set to [0, 1] with no ticks.
+
+    Returns:
+        the PolyCollection (gid ``"class_strip"``), one polygon per point in coordinate order.
+    """
+    from matplotlib.collections import PolyCollection
+
+    order = np.argsort(line.coord, kind="stable")
+    c = line.coord[order]
+    classes = line.classes()[order]
+    left, right = _cell_edges(c) if c.size else (c, c)
+    verts = [[(a, 0.0), (a, 1.0), (b, 1.0), (b, 0.0)] for a, b in zip(left, right)]
+    colors = [class_color(n) if n else (0.0, 0.0, 0.0, 0.0) for n in classes]
+    coll = PolyCollection(verts, facecolors=colors, edgecolors="none", linewidths=0.0,
+                          antialiaseds=False, gid="class_strip")
+    ax.add_collection(coll, autolim=False)
+    ax.set_ylim(0.0, 1.0)
+    ax.set_yticks([])
+    ax.tick_params(axis="x", bottom=False, labelbottom=False)
+    return coll
 
 def _quantity(q: str) -> str:
     if q not in QUANTITY:
@@ -764,7 +924,7 @@ def _fit_y_to_xlim(ax, xlim: tuple[float, float]) -> None:
     """Autoscale y to the data inside xlim (matplotlib scales to all data)."""
     ys = []
     for ln in ax.get_lines():
-        if ln.get_gid() not in ("highest_peak", "peaks"):
+        if ln.get_gid() not in ("highest_peak", "peaks", "orbit"):
             continue
         x, y = (np.asarray(v, float) for v in ln.get_data())
         keep = (x >= xlim[0]) & (x <= xlim[1]) & np.isfinite(y)
@@ -809,6 +969,76 @@ def _one_wob(sweep: SweepData, groups: Sequence[str] | None) -> list[SweepLine]:
     return sorted(lines, key=lambda ln: (ic_rank.get(ln.ic, 2), ln.direction != "up"))
 
 
+def _classes_present(lines: Iterable[SweepLine]) -> list[str]:
+    """Classes of the good points of the classified lines, in CLASSES order (unknown last)."""
+    found: set[str] = set()
+    for ln in lines:
+        if ln.classified:
+            found.update(ln.classes())
+    found.discard("")
+    return [c for c in CLASSES if c in found] + sorted(found - set(CLASSES))
+
+
+def _class_legend_handles(classes: Sequence[str], kind: str = "strip") -> list:
+    """Legend keys of the classes: squares (the strip's cells) or dots (an orbit diagram's)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    if kind == "strip":
+        return [Patch(facecolor=class_color(c), edgecolor="none", label=c) for c in classes]
+    return [Line2D([], [], linestyle="none", marker="o", markersize=5, markeredgewidth=0.0,
+                   color=class_color(c), label=c) for c in classes]
+
+
+def _strips_top(n: int) -> float:
+    """The top of ``n`` class strips above a panel [points above its top]."""
+    return STRIP_GAP + n * STRIP_HEIGHT + max(n - 1, 0) * STRIP_SPACE
+
+
+def _points_above(ax):
+    """y in points above the top of ``ax`` -> display (follows layout and dpi changes)."""
+    from matplotlib.transforms import Affine2D, ScaledTranslation
+
+    return (Affine2D().scale(1.0 / 72.0) + ax.get_figure(root=True).dpi_scale_trans
+            + ScaledTranslation(0.0, 1.0, ax.transAxes))
+
+
+def add_class_strips(ax, lines: Sequence[SweepLine], labels: Sequence[str] | None = None) -> list:
+    """Thin strips above ``ax`` (sharing its x), one per classified line, stacked upwards: each
+    point's cell coloured by its attractor class (:func:`plot_class_strip`).
+
+    Lines without class variables are skipped. ``labels`` (one per line) are written small at
+    the left of the strips.
+
+    Returns:
+        the strip Axes (child axes of ``ax``, gid ``"class_strip_axes"``), bottom one first.
+    """
+    labels = list(labels) if labels is not None else [""] * len(lines)
+    strips = []
+    for line, label in zip(lines, labels):
+        if not line.classified:
+            continue
+        from matplotlib.transforms import blended_transform_factory
+
+        bottom = STRIP_GAP + len(strips) * (STRIP_HEIGHT + STRIP_SPACE)
+        sax = ax.inset_axes([0.0, bottom, 1.0, STRIP_HEIGHT], sharex=ax,
+                            transform=blended_transform_factory(ax.transAxes, _points_above(ax)))
+        sax.set_gid("class_strip_axes")
+        sax.set_navigate(False)
+        for spine in sax.spines.values():
+            spine.set_linewidth(0.5)
+            spine.set_color("0.4")
+        plot_class_strip(sax, line)
+        if label:
+            sax.text(-0.006, 0.5, label, transform=sax.transAxes, ha="right", va="center",
+                     fontsize="x-small", color="0.3")
+        strips.append(sax)
+    return strips
+
+
+STRIP_FOOTER = "strip above each panel: attractor class per point"
+
+
 # --- figures -------------------------------------------------------------------------------------
 
 def figure_length(source, groups: Sequence[str] | None = None, *, all_peaks: bool = False,
@@ -844,11 +1074,14 @@ def figure_length(source, groups: Sequence[str] | None = None, *, all_peaks: boo
                 ax.set_xlim(*xlim)
                 _fit_y_to_xlim(ax, xlim)
             _floor_at_zero(ax)
+            add_class_strips(ax, [line])
     for ax in axes[-1]:
         ax.set_xlabel(COORD_LABEL["l_dp"])
+    classes = _classes_present(lines)
     _title_legend(fig, f"Drill-pipe length sweep, {_wob_text(lines[0])}",
-                  _marker_legend_handles(any(ln.failed.any() for ln in lines)))
-    _add_footer(fig, sweep_footer(sweep, lines))
+                  _marker_legend_handles(any(ln.failed.any() for ln in lines))
+                  + _class_legend_handles(classes), ncols=3 + len(classes))
+    _add_footer(fig, sweep_footer(sweep, lines) + ([STRIP_FOOTER] if classes else []))
     return fig
 
 
@@ -872,11 +1105,14 @@ def figure_enlargement(source, xlim: tuple[float, float], groups: Sequence[str] 
         _fit_y_to_xlim(ax, xlim)
         ax.set_title(f"({letter}) axial, {line.describe()}", loc="left", fontsize="medium")
         ax.set_ylabel((ALL_PEAKS_LABEL if all_peaks else PEAK_LABEL)["x"])
+        add_class_strips(ax, [line])
     axes[-1].set_xlabel(COORD_LABEL["l_dp"])
+    classes = _classes_present(lines)
     _title_legend(fig, f"Axial amplitude peaks, $l_{{dp}}$ from {xlim[0]:g} to {xlim[1]:g} m, "
                        f"{_wob_text(lines[0])}",
-                  _marker_legend_handles(any(ln.failed.any() for ln in lines)))
-    _add_footer(fig, sweep_footer(sweep, lines))
+                  _marker_legend_handles(any(ln.failed.any() for ln in lines))
+                  + _class_legend_handles(classes), ncols=3 + len(classes))
+    _add_footer(fig, sweep_footer(sweep, lines) + ([STRIP_FOOTER] if classes else []))
     return fig
 
 
@@ -910,8 +1146,9 @@ def figure_frequency(source, groups: Sequence[str] | None = None, *, all_peaks: 
         ax.remove()
     several_ic = len({ln.ic for ln in lines}) > 1
     for letter, ax, wob in zip(LETTERS, axes.ravel(), wobs):
-        mine = [ln for ln in lines if math.isclose(ln.wob_N, wob, rel_tol=1e-9)]
-        for ln in sorted(mine, key=lambda ln: ln.direction != "up"):
+        mine = sorted((ln for ln in lines if math.isclose(ln.wob_N, wob, rel_tol=1e-9)),
+                      key=lambda ln: ln.direction != "up")
+        for ln in mine:
             up = ln.direction != "down"
             style = UP_STYLE if up else DOWN_STYLE
             label = "increasing $\\omega_{mr}$" if up else "decreasing $\\omega_{mr}$"
@@ -925,9 +1162,13 @@ def figure_frequency(source, groups: Sequence[str] | None = None, *, all_peaks: 
             ax.set_xlim(*xlim)
             _fit_y_to_xlim(ax, xlim)
         _floor_at_zero(ax)
+        strips = add_class_strips(ax, mine, [DIRECTION_ARROW[ln.direction != "down"]
+                                             for ln in mine])
         if rpm_axis:
             sec = ax.secondary_xaxis("top", functions=(lambda w: w * RPM_PER_RAD_S,
                                                        lambda r: r / RPM_PER_RAD_S))
+            if strips:  # above the strips
+                sec.set_location(_strips_top(len(strips)) + 1.5, transform=_points_above(ax))
             sec.set_xlabel("[RPM]", fontsize="small")
     shown = axes.ravel()[:len(wobs)]
     for i, ax in enumerate(shown):
@@ -941,9 +1182,119 @@ def figure_frequency(source, groups: Sequence[str] | None = None, *, all_peaks: 
                Line2D([], [], linewidth=1.0, label="decreasing $\\omega_{mr}$ "
                       "(on the top axis)", **DOWN_STYLE)]
     handles += _marker_legend_handles(any(ln.failed.any() for ln in lines))
+    classes = _classes_present(lines)
+    handles += _class_legend_handles(classes)
     _title_legend(fig, "Rotary-speed sweeps: axial amplitude peaks", handles, ncols=2)
-    _add_footer(fig, sweep_footer(sweep, lines))
+    footer = sweep_footer(sweep, lines)
+    if classes:
+        footer.append(f"strips: attractor class per point, {DIRECTION_ARROW[True]} increasing "
+                      f"(lower), {DIRECTION_ARROW[False]} decreasing speed (upper)")
+    _add_footer(fig, footer)
     return fig
+
+
+def _min_step(lines: Sequence[SweepLine]) -> float:
+    """The smallest spacing between the distinct coordinate values of the lines (0 if one)."""
+    c = np.unique(np.concatenate([ln.coord for ln in lines]))
+    return float(np.diff(c).min()) if c.size > 1 else 0.0
+
+
+def figure_orbit(source, groups: Sequence[str] | None = None, *, fig=None,
+                 rpm_axis: bool = False, xlim: tuple[float, float] | None = None):
+    """Orbit diagrams: the section points of each swept value against the swept parameter.
+
+    The section is the bit passing a lobe (psi = 0 with phi_dot > 0, drillsweep.classify); a
+    classified sweep stores the last points of each value's window, and all of them are drawn as
+    small dots coloured by the value's attractor class (:data:`CLASS_COLORS`; the legend lists the
+    classes present). Top row: x [mm]; bottom row: phi_dot [rad/s].
+
+    A length sweep gets one column per sweep line of one WOB (``groups`` as for
+    :func:`figure_length`); a frequency sweep one column per WOB (``groups`` as for
+    :func:`figure_frequency`), where increasing speed is drawn as upward triangles a little left
+    of each value and decreasing speed as downward triangles a little right of it
+    (:data:`ORBIT_OFFSET` of the smallest step).
+
+    Args:
+        source: a sweep file path or :class:`SweepData` made with ``--classify``.
+        rpm_axis: frequency sweeps: a secondary RPM axis on top.
+        xlim: (lo, hi) of the swept parameter, l_dp [m] or omega_mr [rad/s].
+    """
+    sweep = source if isinstance(source, SweepData) else read_sweep(source)
+    if sweep.sweep not in ("length", "frequency"):
+        raise InputError(f"{sweep.path} is a {sweep.sweep or 'unknown'} sweep; the orbit figure "
+                         "needs a length or frequency sweep")
+    length = sweep.sweep == "length"
+    if length and rpm_axis:
+        raise InputError("the RPM axis (--rpm-axis) applies to frequency sweeps only")
+    lines = _one_wob(sweep, groups) if length else sweep.select(groups)
+    if not all(ln.classified for ln in lines):
+        raise InputError(f"{_short(sweep.path)} holds no attractor classes (made without "
+                         "--classify); rerun the sweep with --classify to draw its orbit diagram")
+    xlim = _check_xlim(xlim)
+    if length:
+        columns = [[ln] for ln in lines]
+        heads = [ln.describe() for ln in lines]
+    else:
+        wobs: list[float] = []
+        for ln in lines:
+            if not any(math.isclose(ln.wob_N, w, rel_tol=1e-9) for w in wobs):
+                wobs.append(ln.wob_N)
+        columns = [sorted((ln for ln in lines if math.isclose(ln.wob_N, w, rel_tol=1e-9)),
+                          key=lambda ln: ln.direction != "up") for w in sorted(wobs)]
+        heads = [_wob_text(col[0]) for col in columns]
+    ncols = len(columns)
+    fig = _new_figure(fig, (max(5.0 * ncols, 7.0), 6.9))
+    axes = fig.subplots(2, ncols, sharex="col", squeeze=False)
+    letters = iter(LETTERS)
+    for row, (quantity, what) in enumerate((("x", "axial"), ("phi_dot", "torsional"))):
+        for ax, col, head in zip(axes[row], columns, heads):
+            delta = ORBIT_OFFSET * _min_step(col)
+            for ln in col:
+                if length:
+                    plot_orbit(ax, ln, quantity)
+                else:
+                    up = ln.direction != "down"
+                    marker, size = ORBIT_MARKERS["up" if up else "down"]
+                    plot_orbit(ax, ln, quantity, offset=-delta if up else delta, marker=marker,
+                               markersize=size)
+            ax.set_title(f"({next(letters)}) {what}, {head}", loc="left", fontsize="medium")
+            ax.set_ylabel(ORBIT_QUANTITY[quantity][2])
+            if xlim:
+                ax.set_xlim(*xlim)
+                _fit_y_to_xlim(ax, xlim)
+            if not any(ln.get_gid() == "orbit" for ln in ax.get_lines()):
+                ax.text(0.5, 0.5, "no classified points", transform=ax.transAxes,
+                        ha="center", va="center", color="0.5")
+    for ax in axes[-1]:
+        ax.set_xlabel(COORD_LABEL["l_dp" if length else "omega_mr"])
+    if rpm_axis:
+        for ax in axes[0]:
+            sec = ax.secondary_xaxis("top", functions=(lambda w: w * RPM_PER_RAD_S,
+                                                       lambda r: r / RPM_PER_RAD_S))
+            sec.set_xlabel("[RPM]", fontsize="small")
+    if not length:
+        from matplotlib.lines import Line2D
+
+        keys = [Line2D([], [], linestyle="none", marker=ORBIT_MARKERS[d][0], markersize=5,
+                       markeredgewidth=0.0, color="0.3", label=text)
+                for d, text in (("up", "increasing $\\omega_{mr}$ (left of each value)"),
+                                ("down", "decreasing $\\omega_{mr}$ (right of each value)"))]
+        for ax in axes[0]:
+            ax.legend(handles=keys, loc="best", fontsize="x-small", framealpha=0.8)
+    classes = _classes_present(lines)
+    title = ("Orbit diagram at the lobe-passage section, " + _wob_text(lines[0]) if length
+             else "Orbit diagrams at the lobe-passage section: rotary-speed sweeps")
+    _title_legend(fig, title, _class_legend_handles(classes, kind="dots"),
+                  ncols=max(len(classes), 1))
+    kept = int(np.asarray(lines[0].var("section_points")).shape[1])
+    footer = sweep_footer(sweep, lines)
+    footer.insert(-1, f"section psi = 0, phi_dot > 0: the last {kept} passages of each window")
+    _add_footer(fig, footer)
+    return fig
+
+
+#: Label of a frequency line's class strip: increasing (True) or decreasing (False) speed.
+DIRECTION_ARROW = {True: "→", False: "←"}
 
 
 SCENARIO_LAYOUT = (("x", "phi"), ("x_dot", "twist"), ("gap", "phi_dot"))
@@ -1085,7 +1436,7 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
         raise InputError(f"unknown figure {figure!r} (known: {', '.join(FIGURES)})")
     applies = {"xlim": figure != "attractors", "all_peaks": figure in ("length", "enlargement",
                                                                        "frequency"),
-               "overlay": figure == "attractors", "rpm_axis": figure == "frequency"}
+               "overlay": figure == "attractors", "rpm_axis": figure in ("frequency", "orbit")}
     given = {"xlim": xlim is not None, "all_peaks": all_peaks, "overlay": overlay,
              "rpm_axis": rpm_axis}
     for option, used in given.items():
@@ -1115,6 +1466,10 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
         raise InputError(f"the {figure} figure needs a length sweep; {path} is a {sweep} sweep")
     if figure == "frequency" and sweep != "frequency":
         raise InputError(f"the frequency figure needs a frequency sweep; {path} is a {sweep} sweep")
+    if figure == "orbit":
+        if rpm_axis and sweep != "frequency":
+            raise InputError(f"--rpm-axis applies to frequency sweeps; {path} is a {sweep} sweep")
+        return figure_orbit(path, groups, xlim=xlim, rpm_axis=rpm_axis, fig=fig)
     if figure == "length":
         return figure_length(path, groups, all_peaks=all_peaks, xlim=xlim, fig=fig)
     if figure == "enlargement":
