@@ -3,6 +3,8 @@
 Trajectory files come from a real short ``simulate --save`` run (the CLI's own writer). Sweep and
 attractors files are synthetic, written here with h5py after the schema the sweep writer follows,
 with regime flags placed at known coordinates so the marker artists can be checked exactly.
+Classified sweeps (orbit diagrams, class strips) come from the real CLI with ``--classify`` over
+short spans, and are checked against what h5py reads from them.
 """
 
 from __future__ import annotations
@@ -16,6 +18,8 @@ import pytest
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
+
+from matplotlib.figure import Figure  # noqa: E402
 
 from drillsweep import cli, cli_plot, plot
 from drillsweep.errors import InputError
@@ -543,3 +547,240 @@ def test_scenario_and_attractors_figures_from_in_memory_results():
     assert len(fig2.axes) == 2
     with pytest.raises(InputError, match="no trajectory"):
         plot.figure_scenario(drillsweep.simulate("stick-slip", t_end=1.0, transient=0.0))
+
+
+# --- classified sweeps: orbit diagrams and class strips ------------------------------------------
+
+@pytest.fixture(scope="module")
+def classified_files(tmp_path_factory):
+    """Length and frequency sweeps made by the real CLI with --classify, over short spans (they
+    hold chaotic, regular and unclassified points, and section points padded with NaN)."""
+    d = tmp_path_factory.mktemp("classified")
+    span = ["--t-end", "40", "--transient", "20", "--classify", "--jobs", "1", "--quiet"]
+    runs = {"length": ["length", "--wob", "5000", "--ldp", "600:1000:100", *span],
+            "frequency": ["frequency", "--wob", "5000", "--omega", "1:3:0.5", *span]}
+    out = {}
+    for name, argv in runs.items():
+        out[name] = d / f"{name}.h5"
+        assert cli.main([*argv, "--out", str(out[name])]) == 0
+    return out
+
+
+def stored(path, group):
+    """What a classified group holds, read with h5py alone: coordinate, good mask, class names
+    per point (from flag_meanings) and the section points, SI."""
+    with h5py.File(path, "r") as f:
+        g = f[group]
+        ds = g["attractor_class"]
+        names = dict(zip(ds.attrs["flag_values"].tolist(), str(ds.attrs["flag_meanings"]).split()))
+        return {"coord": g[g.attrs["coordinate"]][()],
+                "good": (g["done"][()] == 1) & (g["status"][()] == 0),
+                "classes": [names[int(c)] for c in ds[()]],
+                "sections": g["section_points"][()],
+                "columns": [c.decode() for c in g["section_column"][()]]}
+
+
+def dots_by_value(ax, offset=0.0):
+    """{coordinate: sorted y of the orbit dots there} and {coordinate: class labels there}."""
+    ys, labels = {}, {}
+    for ln in by_gid(ax, "orbit"):
+        for x, y in zip(ln.get_xdata(), ln.get_ydata()):
+            key = round(float(x) - offset, 9)
+            ys.setdefault(key, []).append(float(y))
+            labels.setdefault(key, set()).add(ln.get_label())
+    return {k: sorted(v) for k, v in ys.items()}, labels
+
+
+def expected_dots(s, column, scale):
+    """{coordinate: sorted section values (plot units)} of the good points, and their classes."""
+    j = s["columns"].index(column)
+    ys, labels = {}, {}
+    for c, good, cls, pts in zip(s["coord"], s["good"], s["classes"], s["sections"]):
+        v = pts[:, j][np.isfinite(pts[:, j])] * scale
+        if good and v.size and cls != "not_computed":
+            ys[round(float(c), 9)] = sorted(v.tolist())
+            labels[round(float(c), 9)] = {cls}
+    return ys, labels
+
+
+def test_class_colours_follow_the_classes():
+    from drillsweep.classify import CLASSES
+
+    assert tuple(plot.CLASS_COLORS) == CLASSES
+    assert len(set(plot.CLASS_COLORS.values())) == len(CLASSES)
+
+
+def test_orbit_dots_are_the_stored_section_points(classified_files):
+    path = classified_files["length"]
+    fig = plot.figure_orbit(path)
+    # rows x, phi_dot; columns restarted, followed (as figure_length orders the lines)
+    groups = ["wob5000lbf_restarted", "wob5000lbf_followed"]
+    panels = {("x", groups[0]): fig.axes[0], ("x", groups[1]): fig.axes[1],
+              ("phi_dot", groups[0]): fig.axes[2], ("phi_dot", groups[1]): fig.axes[3]}
+    for (column, group), ax in panels.items():
+        s = stored(path, group)
+        scale = 1e3 if column == "x" else 1.0
+        want, want_cls = expected_dots(s, column, scale)
+        got, got_cls = dots_by_value(ax)
+        assert got.keys() == want.keys()
+        for c in want:
+            np.testing.assert_allclose(got[c], want[c], rtol=1e-12)
+        assert got_cls == want_cls
+        assert sum(len(v) for v in got.values()) < s["sections"].shape[0] * 32  # NaN padding out
+        for ln in by_gid(ax, "orbit"):
+            assert matplotlib.colors.same_color(ln.get_color(), plot.CLASS_COLORS[ln.get_label()])
+    assert "[mm]" in fig.axes[0].get_ylabel() and "[rad/s]" in fig.axes[2].get_ylabel()
+    assert "[m]" in fig.axes[3].get_xlabel()
+
+
+def test_orbit_frequency_up_and_down_sit_left_and_right(classified_files):
+    path = classified_files["frequency"]
+    fig = plot.figure_orbit(path, rpm_axis=True)
+    assert len(fig.axes) == 2                  # one WOB: one column, x above phi_dot
+    delta = plot.ORBIT_OFFSET * 0.5            # the rotary-speed step is 0.5 rad/s
+    ax = fig.axes[0]
+    markers = {ln.get_marker() for ln in by_gid(ax, "orbit")}
+    assert markers == {"^", "v"}
+    for group, marker, offset in (("wob5000lbf_up", "^", -delta), ("wob5000lbf_down", "v", delta)):
+        mine = [ln for ln in by_gid(ax, "orbit") if ln.get_marker() == marker]
+        sub = Figure().subplots()
+        for ln in mine:
+            sub.plot(ln.get_xdata(), ln.get_ydata(), linestyle="none", gid="orbit",
+                     label=ln.get_label())
+        got, got_cls = dots_by_value(sub, offset)
+        want, want_cls = expected_dots(stored(path, group), "x", 1e3)
+        assert got.keys() == want.keys()
+        for c in want:
+            np.testing.assert_allclose(got[c], want[c], rtol=1e-12)
+        assert got_cls == want_cls
+    assert "[rad/s]" in fig.axes[1].get_xlabel()
+    assert [t.get_text() for t in ax.get_legend().get_texts()][0].startswith("increasing")
+
+
+def test_orbit_legend_lists_only_the_classes_present(classified_files):
+    from drillsweep.classify import CLASSES
+
+    for name in ("length", "frequency"):
+        path = classified_files[name]
+        fig = plot.figure_orbit(path)
+        groups = plot.read_sweep(path).lines
+        present = {c for g in groups for c, ok in zip(stored(path, g)["classes"],
+                                                      stored(path, g)["good"]) if ok}
+        texts = [t.get_text() for t in fig.legends[0].get_texts()]
+        assert texts == [c for c in CLASSES if c in present]
+        assert 1 < len(texts) < len(CLASSES)   # the fixture has some classes, not all
+        for handle, text in zip(fig.legends[0].legend_handles, texts):
+            assert matplotlib.colors.same_color(handle.get_color(), plot.CLASS_COLORS[text])
+
+
+def strips_of(ax):
+    return [a for a in ax.child_axes if a.get_gid() == "class_strip_axes"]
+
+
+def assert_strip_matches(strip, s):
+    (coll,) = [c for c in strip.collections if c.get_gid() == "class_strip"]
+    faces = coll.get_facecolor()
+    assert len(coll.get_paths()) == faces.shape[0] == s["coord"].size
+    for path, face in zip(coll.get_paths(), faces):
+        centre = path.vertices[:, 0].min() / 2 + path.vertices[:, 0].max() / 2
+        i = int(np.argmin(np.abs(s["coord"] - centre)))
+        cls = s["classes"][i]
+        if s["good"][i] and cls != "not_computed":
+            assert matplotlib.colors.same_color(face, plot.CLASS_COLORS[cls]), (centre, cls)
+        else:
+            assert face[3] == 0.0              # left transparent
+
+
+def test_length_and_enlargement_strips_colour_each_point_by_class(classified_files, tmp_path):
+    path = classified_files["length"]
+    fig = plot.figure_length(path)
+    fig.draw_without_rendering()               # strip positions after the layout
+    assert len(fig.axes) == 4                  # the strips are child axes, not panels
+    for i, ax in enumerate(fig.axes):
+        (strip,) = strips_of(ax)
+        group = ["wob5000lbf_restarted", "wob5000lbf_followed"][i // 2]
+        assert_strip_matches(strip, stored(path, group))
+        assert strip.get_xlim() == ax.get_xlim()
+        assert strip.get_position().y0 > ax.get_position().y1      # above the panel
+    texts = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert texts[:2] == ["stick-slip", "bit-bounce"] and "chaotic" in texts
+    assert "periodic" not in texts
+    fig = plot.figure_enlargement(path, (700.0, 900.0), groups=["wob5000lbf_followed"])
+    (strip,) = strips_of(fig.axes[0])
+    assert_strip_matches(strip, stored(path, "wob5000lbf_followed"))
+    assert strip.get_xlim() == (700.0, 900.0)
+    # the same file without its class variables: the figure of before, no strip
+    bare = strip_classes(path, tmp_path / "bare.h5")
+    fig_bare, fig = plot.figure_length(bare), plot.figure_length(path)
+    for ax_bare, ax in zip(fig_bare.axes, fig.axes):
+        assert not strips_of(ax_bare)
+        assert ax_bare.get_xlim() == ax.get_xlim() and ax_bare.get_ylim() == ax.get_ylim()
+    assert "chaotic" not in [t.get_text() for t in fig_bare.legends[0].get_texts()]
+    assert "strip" not in fig_bare._supxlabel.get_text()
+
+
+def test_frequency_strips_one_per_direction(classified_files):
+    path = classified_files["frequency"]
+    fig = plot.figure_frequency(path, rpm_axis=True)
+    (ax,) = fig.axes
+    lower, upper = sorted(strips_of(ax), key=lambda a: a.get_position().y0)
+    assert_strip_matches(lower, stored(path, "wob5000lbf_up"))
+    assert_strip_matches(upper, stored(path, "wob5000lbf_down"))
+    fig.draw_without_rendering()
+    rpm = next(a for a in ax.child_axes if a not in (lower, upper))
+    assert rpm.get_position().y0 >= upper.get_position().y1     # RPM axis above the strips
+
+
+def test_a_failed_point_has_no_dots_and_a_blank_cell(classified_files, tmp_path):
+    path = tmp_path / "failed.h5"
+    path.write_bytes(classified_files["length"].read_bytes())
+    with h5py.File(path, "r+") as f:
+        f["wob5000lbf_restarted/status"][2] = 2
+    fig = plot.figure_orbit(path)
+    got, _ = dots_by_value(fig.axes[0])
+    assert 800.0 not in got and len(got) == 4
+    s = stored(path, "wob5000lbf_restarted")
+    assert not s["good"][2]
+    assert_strip_matches(strips_of(plot.figure_length(path).axes[0])[0], s)
+
+
+def strip_classes(src, dst):
+    """A copy of a classified sweep file without its class variables (as without --classify)."""
+    dst.write_bytes(src.read_bytes())
+    with h5py.File(dst, "r+") as f:
+        for g in json.loads(f.attrs["groups_json"]):
+            for name in ("attractor_class", "period", "lyapunov", "lyapunov_stderr", "settled",
+                         "n_sections", "section_points", "section", "section_column"):
+                del f[g][name]
+    return dst
+
+
+def test_orbit_of_an_unclassified_file_is_a_one_line_input_error(length_file, frequency_file,
+                                                                tmp_path, capsys):
+    for path in (length_file, frequency_file):
+        with pytest.raises(InputError) as exc:
+            plot.figure_orbit(path)
+        msg = str(exc.value)
+        assert "\n" not in msg and "rerun the sweep with --classify" in msg
+    out = tmp_path / "orbit.png"
+    assert cli.main(["plot", str(length_file), "--figure", "orbit", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "--classify" in err[0]
+    assert not out.exists()
+
+
+def test_cli_renders_the_orbit_figure(classified_files, tmp_path):
+    cases = {"orbit_length.png": [classified_files["length"], "--xlim", "650:950"],
+             "orbit_frequency.svg": [classified_files["frequency"], "--rpm-axis"]}
+    for name, argv in cases.items():
+        out = tmp_path / name
+        assert run_plot([*argv, "--figure", "orbit", "--out", out, "--dpi", "60"]) == 0
+        assert out.stat().st_size > 5_000
+    assert_png(tmp_path / "orbit_length.png", 8_000)
+    fig = plot.make_figure([classified_files["length"]], "orbit", xlim=(650.0, 950.0))
+    assert fig.axes[0].get_xlim() == (650.0, 950.0)
+    out = tmp_path / "x.png"
+    expect_error([classified_files["length"], "--figure", "orbit", "--rpm-axis", "--out", out],
+                 "--rpm-axis")
+    expect_error([classified_files["length"], "--figure", "orbit", "--all-peaks", "--out", out],
+                 "--all-peaks", "orbit")
