@@ -1279,8 +1279,7 @@ def figure_orbit(source, groups: Sequence[str] | None = None, *, fig=None,
                        markeredgewidth=0.0, color="0.3", label=text)
                 for d, text in (("up", "increasing $\\omega_{mr}$ (left of each value)"),
                                 ("down", "decreasing $\\omega_{mr}$ (right of each value)"))]
-        for ax in axes[0]:
-            ax.legend(handles=keys, loc="best", fontsize="x-small", framealpha=0.8)
+        axes[0, 0].legend(handles=keys, loc="best", fontsize="x-small", framealpha=0.8)
     classes = _classes_present(lines)
     title = ("Orbit diagram at the lobe-passage section, " + _wob_text(lines[0]) if length
              else "Orbit diagrams at the lobe-passage section: rotary-speed sweeps")
