@@ -415,9 +415,9 @@ class SweepLine:
     def sections(self, quantity: str = "x") -> np.ndarray:
         """One component of the stored section points, shape (n_points, kept), SI; NaN-padded,
         NaN for points that are not good or not classified."""
-        column = _section_column(quantity)
         from .store import SECTION_COLUMNS
 
+        column = _section_column(quantity)
         names = [str(_plain(v)) for v in self.data.get("section_column", SECTION_COLUMNS)]
         if column not in names:
             raise InputError(f"sweep group {self.name!r} stores no section component {column!r}")
