@@ -76,7 +76,7 @@ from results_md import RESULTS, write_section as _write_results  # noqa: E402
 from drillsweep import _kernel as K
 from drillsweep.params import derive
 from drillsweep.presets import SCENARIOS
-from drillsweep.simulate import Settings, kernel_params, simulate, warm_up
+from drillsweep.simulate import Settings, kernel_params, motion_off, simulate, warm_up
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -130,8 +130,7 @@ def run_kernel(kmod, p: np.ndarray, st: Settings) -> dict:
     peaks_pd = np.full(st.max_peaks, np.nan)
     y_final = np.empty(4)
     # no section or tangent (a baseline kernel from before them takes no such arguments)
-    off = ((np.empty((0, kmod.N_SEC)), np.empty(0), np.empty(0), np.zeros(kmod.N_SETTLE),
-            np.empty((0, kmod.N_SEC))) if hasattr(kmod, "N_SEC") else ())
+    off = motion_off() if hasattr(kmod, "N_SEC") else ()
     start = time.perf_counter()
     status = kmod.integrate(kmod.METHOD_RKF45, p, np.zeros(4), float(st.t_end), float(st.transient),
                             float(st.rtol), float(st.atol), float(st.max_step), 0.0, st.max_steps,

@@ -492,6 +492,13 @@ def _result(params, coeffs, settings, y0, phi_mr0, status, obs, peaks_x, peaks_p
     )
 
 
+def motion_off() -> tuple[np.ndarray, ...]:
+    """The last five arguments of ``_kernel.integrate`` for a run without section, tangent,
+    half-window observers or settle (for callers of the kernel other than :func:`simulate`)."""
+    return (np.empty((0, K.N_SEC)), np.empty(0), np.empty(0), np.zeros(K.N_SETTLE),
+            np.empty((0, K.N_SEC)))
+
+
 def _settle_arrays(settings: Settings, c: Coefficients) -> tuple[np.ndarray, np.ndarray]:
     """The kernel's settle configuration and buffer (off: zeros and an empty buffer)."""
     settle = np.zeros(K.N_SETTLE)
@@ -558,8 +565,7 @@ def _load_kernel() -> None:
         p = kernel_params(derive(get_scenario("normal").params))
         K.integrate(K.METHOD_RKF45, p, np.zeros(4), 1e-3, 0.0, 1e-6, 1e-9, 1e-3, 0.0, 1000, 1e-3,
                     np.empty(K.N_OBS), np.full(1, np.nan), np.full(1, np.nan), np.empty(4), 0.0,
-                    0.0, np.empty((0, 4)), np.empty((0, K.N_SEC)), np.empty(0), np.empty(0),
-                    np.zeros(K.N_SETTLE), np.empty((0, K.N_SEC)))
+                    0.0, np.empty((0, 4)), *motion_off())
         _KERNEL_LOADED = True
 
 

@@ -24,7 +24,7 @@ import pytest
 
 from drillsweep import _kernel as K
 from drillsweep import derive, scenario
-from drillsweep.simulate import kernel_params
+from drillsweep.simulate import kernel_params, motion_off
 
 X_EQ = -1.0          # [m] equilibrium of the free axial oscillator, far above the formation
 X_AMPLITUDE = 0.01   # [m] initial axial offset from it
@@ -165,7 +165,7 @@ def integrate(osc, rtol):
     peaks_x, peaks_pd, y_end = np.empty(8), np.empty(8), np.empty(4)
     status = K.integrate(K.METHOD_RKF45, osc.p, osc.y0, T_END, 0.0, rtol, 1e-3 * rtol, T_END, 0.0,
                          10_000_000, 1e-3, obs, peaks_x, peaks_pd, y_end, 0.0, 0.0,
-                         np.empty((0, 4)), np.empty((0, K.N_SEC)), np.empty(0), np.empty(0))
+                         np.empty((0, 4)), *motion_off())
     assert status == K.STATUS_OK
     assert obs[K.O_T_FINAL] == T_END
     return y_end, obs
@@ -199,7 +199,7 @@ def test_adaptive_respects_max_step(osc):
     y_end = np.empty(4)
     status = K.integrate(K.METHOD_RKF45, osc.p, osc.y0, 1.0, 0.0, 1e-6, 1e-9, 0.01, 0.0,
                          10_000_000, 1e-3, obs, np.empty(8), np.empty(8), y_end, 0.0, 0.0,
-                         np.empty((0, 4)), np.empty((0, K.N_SEC)), np.empty(0), np.empty(0))
+                         np.empty((0, 4)), *motion_off())
     assert status == K.STATUS_OK
     assert obs[K.O_H_MAX] <= 0.01 * (1 + 1e-12)
     assert obs[K.O_N_ACCEPTED] >= 100
