@@ -64,6 +64,7 @@ def trajectory_attrs(result, scenario: str) -> dict[str, object]:
         "kind": "trajectory", "scenario": scenario, "materials": result.params.materials,
         "t_end": s.t_end, "transient": s.transient, "rtol": s.rtol, "atol": s.atol,
         "max_step": s.max_step, "stick_threshold": s.stick_threshold, "transition": s.transition,
+        "method": s.method, "classify": int(s.classify), "settle": int(s.settle),
         "initial_state": np.asarray(result.initial_state), "phi_mr0": result.phi_mr0,
         "s_0": c.s_0, "eta": c.eta, "omega_mr": c.omega_mr, "l_dp": result.params.l_dp,
         "wob_N": c.F_b, "stick_slip": int(result.stick_slip), "bit_bounce": int(result.bit_bounce),

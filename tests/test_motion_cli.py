@@ -104,3 +104,20 @@ def test_classify_as_a_spec_key(tmp_path):
     assert proc.returncode == 0, proc.stderr
     with h5py.File(tmp_path / "res" / "c.h5", "r") as f:
         assert "attractor_class" in f["wob5000lbf_restarted"]
+
+
+def test_method_is_recorded_and_resume_with_another_method_is_refused(tmp_path):
+    args = ["length", "--wob", "5000", "--ldp", "280:300:20", *SHORT, "--ic", "restarted",
+            "--out", "m.h5", "--quiet"]
+    proc = cli([*args, "--method", "auto"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(tmp_path / "m.h5", "r") as f:
+        assert f.attrs["method"] == "auto"
+        assert json.loads(f.attrs["spec_json"])["settings"]["method"] == "auto"
+    line = assert_input_error(cli([*args, "--resume"], tmp_path))
+    assert "method" in line
+    proc = cli(["simulate", "--scenario", "normal", "--t-end", "2", "--transient", "1",
+                "--method", "rodas", "--save", "t.h5", "--sample-dt", "0.01"], tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(tmp_path / "t.h5", "r") as f:
+        assert f.attrs["method"] == "rodas"
