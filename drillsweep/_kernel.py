@@ -153,8 +153,6 @@ FAC_MIN = 0.2         # largest decrease of h in one go
 FAC_MAX = 5.0         # largest increase of h in one go
 ERR_EXPONENT = -0.2   # -1/(q+1) with q = 4, the order of the error estimate's lower solution
 TWO_OVER_PI = 2.0 / math.pi
-HALF_PI = 0.5 * math.pi
-TWO_PI = 2.0 * math.pi
 UNIT_ROUNDOFF = 2.220446049250313e-16
 
 
@@ -598,18 +596,6 @@ def _gap_scan(s, n_pieces, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_b, eta)
     return g_min, g_max, meas, entries
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _sin_range(u_lo, u_hi, sin_lo, sin_hi):
-    """(min, max) of sin over [u_lo, u_hi], given sin at both ends."""
-    s_min = min(sin_lo, sin_hi)
-    s_max = max(sin_lo, sin_hi)
-    if HALF_PI + TWO_PI * math.ceil((u_lo - HALF_PI) / TWO_PI) <= u_hi:      # a crest inside
-        s_max = 1.0
-    if -HALF_PI + TWO_PI * math.ceil((u_lo + HALF_PI) / TWO_PI) <= u_hi:     # a trough inside
-        s_min = -1.0
-    return s_min, s_max
-
-
 @njit(cache=True, error_model="numpy")
 def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peaks_pd):
     """Fold the accepted step [t0, t0 + h] into the observers (window t >= t_transient).
@@ -700,18 +686,18 @@ def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peak
         if entries > 0:
             obs[O_N_STICK] += entries
             obs[O_STICK_FLAG] = 1.0
-    # gap: a cheap bound [g_lo, g_hi] on [s, 1] from the ranges of X and sin(n_b PHI)
-    ph_lo, ph_hi = _interior_extrema(t0, h, t_transient, phi0, dphi0, phi1, dphi1)
-    monotone = ph_lo == math.inf and ph_hi == -math.inf
-    f_lo = min(phis, phi1, ph_lo)
-    f_hi = max(phis, phi1, ph_hi)
-    if monotone and s == 0.0:
-        sn_min, sn_max = _sin_range(n_b * f_lo, n_b * f_hi, sin0, sin1)
-    else:
-        sn_min, sn_max = _sin_range(n_b * f_lo, n_b * f_hi, math.sin(n_b * f_lo),
-                                    math.sin(n_b * f_hi))
-    g_lo = min(xs, x1, x_lo) - s_0 * sn_max
-    g_hi = max(xs, x1, x_hi) - s_0 * sn_min
+    # gap: a cheap bound [g_lo, g_hi] on [s, 1]: g lies within L² max|g''| / 8 of its chord
+    # between the window start and the step end (L = 1 - s), with |g''| bounded from the end
+    # values of X'' and PHI'' (linear in theta) and of PHI' (quadratic): no trigonometry
+    x2 = max(abs(-6.0 * (x0 - x1) - 4.0 * h * dx0 - 2.0 * h * dx1),
+             abs(6.0 * (x0 - x1) + 2.0 * h * dx0 + 4.0 * h * dx1))
+    f2 = max(abs(-6.0 * (phi0 - phi1) - 4.0 * h * dphi0 - 2.0 * h * dphi1),
+             abs(6.0 * (phi0 - phi1) + 2.0 * h * dphi0 + 4.0 * h * dphi1))
+    f1 = (max(abs(h * dphi0), abs(h * dphi1))
+          + abs(12.0 * (phi0 - phi1) + 6.0 * h * (dphi0 + dphi1)) * 0.125)
+    dev = (1.0 - s) * (1.0 - s) * 0.125 * (x2 + s_0 * n_b * (f2 + n_b * f1 * f1))
+    g_lo = min(gs, g1) - dev
+    g_hi = max(gs, g1) + dev
     crossing = g_lo < -eta and g_hi >= -eta
     if g_hi < -eta:                        # no contact in all of the step
         obs[O_LOSS_TIME] += dt_in
@@ -719,7 +705,11 @@ def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peak
             obs[O_N_LOSS] += 1.0
             obs[O_BOUNCE_FLAG] = 1.0
     if crossing or g_lo < obs[O_G_MIN] or g_hi > obs[O_G_MAX]:
-        variation = f_hi - f_lo if monotone else 3.0 * (f_hi - f_lo)
+        # pieces: n_b phi advances by at most GAP_PIECE on each (phi's range, thrice if it turns)
+        ph_lo, ph_hi = _interior_extrema(t0, h, t_transient, phi0, dphi0, phi1, dphi1)
+        variation = max(phis, phi1, ph_hi) - min(phis, phi1, ph_lo)
+        if ph_lo != math.inf or ph_hi != -math.inf:
+            variation *= 3.0
         n_pieces = min(1 + int(n_b * variation / GAP_PIECE), GAP_MAX_PIECES)
         gmin, gmax, meas, entries = _gap_scan(s, n_pieces, h, x0, dx0, x1, dx1, phi0, dphi0,
                                               phi1, dphi1, s_0, n_b, eta)
