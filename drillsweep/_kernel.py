@@ -622,7 +622,7 @@ def observe(t0, h, s0, d0, s1, d1, p, t_transient, stick_thr, obs, peaks_x, peak
         dt_in = t1 - t_transient
     else:
         s = 0.0
-        dt_in = h
+        dt_in = t1 - t0                # not h: these differences add up to the window exactly
     tw0 = phi_mr0 + omega * t0 - phi0
     tw1 = phi_mr0 + omega * t1 - phi1
     dtw0 = omega - dphi0
