@@ -1,0 +1,973 @@
+"""Method benchmark: work-precision of drillsweep's steppers against LSODA, Radau and BDF.
+
+    python benchmarks/bench_methods.py [--quick] [--paper] [--write | --no-write]
+
+A script, not a test. It prints a report, writes the ``## Methods`` section of
+benchmarks/RESULTS.md (other sections are kept), the figure docs/figures/work_precision.png and
+the raw numbers to benchmarks/_build/methods.json. A full run takes about 15-25 min (``--paper``
+adds about 6 min per method); ``--quick`` (two tolerances, short spans, one point per set, about
+1 min) only prints unless ``--write``.
+
+The methods are those of ``drillsweep.simulate.METHODS`` at run time, so a stepper added there is
+benchmarked without editing this file.
+
+What each number means
+----------------------
+*wall*: the kernel call as ``drillsweep.simulate`` times it (``Result.wall_time``; no compilation,
+no Python set-up), best of N rounds that interleave the methods so that all see the same
+background load (the machine may be shared: the load average at start and end is recorded).
+*steps*: accepted steps; *f-evals*: right-hand-side evaluations.
+
+*error*: the largest relative error of the window observables x_max, x_min, phidot_max and
+twist_mean against a reference computed with rkf45 at rtol 1e-12, atol 1e-14 from the same start.
+The reference is checked against rkf45 at rtol 1e-11, atol 1e-13: their distance (*ref gap*) is
+the floor below which errors are not resolved. A point whose gap exceeds 1e-6 does not converge
+(a chaotic attractor or transient, MODEL-NOTES §6): its errors say nothing about the method, so it
+is left out of the error columns, the aggregates and the targets (its times are still listed).
+
+Tolerances: rtol 1e-4 ... 1e-8 with atol = rtol * 1e-2, the ratio of the package's default
+(rtol 1e-8, atol 1e-10): the smallest state component, x ~ 1 mm, is then controlled to about
+10 rtol relative, the others to rtol. drillsweep runs with its default max_step of 0.01 s
+(what a user runs; it bounds the step count from below at 100 per simulated second); LSODA, Radau
+and BDF run without a largest step (their default).
+
+*speed-up vs rkf45 at equal error*: the time rkf45 needs for the same error (log-log interpolation
+on rkf45's lower envelope of time against error) over this run's time; blank where rkf45 never
+reached that error.
+
+Compiled LSODA is numbalsoda's (``pip install numbalsoda``; the C++ LSODA of Hindmarsh and
+Petzold behind a numba cfunc of the same ``_kernel.rhs``; it estimates the Jacobian by finite
+differences). It returns the solution only at requested times, so its observables are taken from
+samples every 1 ms over the window and compared with the reference sampled at the same times
+(the extrema on a 1 ms grid differ from the interpolated ones by about 1e-6 relative; comparing
+sampled with sampled removes that). If numbalsoda cannot be imported, it is skipped with a note.
+
+SciPy ``solve_ivp`` (LSODA, Radau, BDF) calls the jitted ``_kernel.rhs`` from Python and is given
+``jac=`` from ``_kernel.jacobian_matrix``; it is too slow for 1500 s, so it runs on a *segment*:
+the first 20 s of the analysis window, [1400, 1420) s, started from the reference's state at
+1400 s (the point is then in its regime), sampled every 1 ms, against a reference on the same
+segment; drillsweep's methods and compiled LSODA run the same segment. Compared per simulated
+second.
+
+Sets: (a) the four scenario presets over 1500 s with the window [1400, 1500) s; (b) a stiff set of
+stick-slip points: the 30,000 lbf length sweep (4.4482216 N/lbf) at l_dp where a zero start
+stick-slips without bouncing, and rotary-speed points of Fig 15 below 60 RPM that stick-slip from
+a zero start; (c) a non-stiff set: 5000 lbf (the length-sweep preset) at 280-420 m.
+
+Commands: the stick-dominated sweep ``python -m drillsweep frequency --wob 30000 --rpm 10:36:2
+--direction up`` with each method (whole-command wall time, best of 2, and every point's flags
+compared with rkf45's), and with ``--paper`` the whole ``run sweeps/paper.toml`` (``run`` takes
+no ``--method``, so each method gets a copy of the specs with ``method = "..."`` added).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from results_md import RESULTS, write_section  # noqa: E402
+
+from drillsweep import _kernel as K
+from drillsweep.params import derive
+from drillsweep.presets import scenario as get_scenario
+from drillsweep.simulate import METHODS, Settings, handover, kernel_params, simulate, warm_up
+from drillsweep.units import N_PER_LBF, RAD_S_PER_RPM
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+BUILD = HERE / "_build"
+FIGURE = ROOT / "docs" / "figures" / "work_precision.png"
+SECTION = "Methods"
+PY = sys.executable
+
+OBSERVABLES = ("x_max", "x_min", "phidot_max", "twist_mean")
+REF_TOL = (1e-12, 1e-14)        # (rtol, atol) of the reference
+CHECK_TOL = (1e-11, 1e-13)      # ... and of its check
+#: [s] largest step of the reference and its check: the observers' trapezoidal twist integral and
+#: the cubic-Hermite extrema and samples have errors of order h^2 and h^4 of their own (about
+#: 2e-7 and 1e-9 relative at the 3e-3 s steps rtol 1e-12 takes in smooth contact); at 1e-4 s both
+#: are below 1e-10, so the reference's gap measures the integration alone.
+REF_MAX_STEP = 1e-4
+CONVERGED_GAP = 1e-6            # a reference gap above this: the observables do not converge
+TARGET_ERROR = 1e-5             # the targets compare methods at error <= this
+ATOL_RATIO = 1e-2               # atol = rtol * ATOL_RATIO (the package default's ratio)
+SAMPLE_DT = 1e-3                # [s] sampling of LSODA / SciPy solutions for their observables
+LSODA_C = "LSODA (numbalsoda)"
+SCIPY_METHODS = ("LSODA", "Radau", "BDF")
+FREQ_CMD = ["frequency", "--wob", "30000", "--rpm", "10:36:2", "--direction", "up", "--quiet"]
+
+
+@dataclass(frozen=True)
+class Point:
+    """One parameter point of a set: a preset and SI parameter changes."""
+
+    set: str
+    label: str
+    model: str
+    changes: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Mode:
+    tolerances: tuple[float, ...]
+    t_end: float           # [s] per point
+    transient: float       # [s] discarded; the window is [transient, t_end)
+    segment: float         # [s] span of the SciPy comparison, from t = transient
+    scipy_tolerances: tuple[float, ...]
+    rounds: int            # interleaved rounds (best kept)
+    points: tuple[Point, ...]
+    segment_points: tuple[str, ...]     # labels of the points the SciPy segment is run on
+    freq_cmd: tuple[str, ...]
+    cmd_rounds: int
+
+
+def _lbf(v: float) -> float:
+    return v * N_PER_LBF
+
+
+SCENARIO_POINTS = tuple(Point("scenarios", name, name)
+                        for name in ("normal", "stick-slip", "bit-bounce", "stick-slip-bit-bounce"))
+#: 30,000 lbf lengths where a zero start stick-slips without bit-bounce at 1500 s (rkf45 scan at
+#: rtol 1e-8 over 200-8000 m: stick-slip from 400 m on, bounce-free only at 500-900 m; the stick
+#: fraction is largest at 500-700 m) and the Fig 15 speeds below 60 RPM that stick-slip from a
+#: zero start (15,000 lbf: 20 RPM only; 30,000 lbf: 20, 30 and 50 RPM; the rest do not stick).
+STIFF_POINTS = (
+    *(Point("stiff", f"30000 lbf, {l:g} m", "length-sweep", {"F_b": _lbf(30000.0), "l_dp": l})
+      for l in (500.0, 600.0, 700.0, 800.0)),
+    *(Point("stiff", f"Fig 15: {w:g} lbf, {rpm:g} RPM", "frequency-sweep",
+            {"F_b": _lbf(w), "omega_mr": rpm * RAD_S_PER_RPM})
+      for w, rpm in ((15000.0, 20.0), (30000.0, 20.0), (30000.0, 30.0), (30000.0, 50.0))),
+)
+NONSTIFF_POINTS = tuple(Point("non-stiff", f"5000 lbf, {l:g} m", "length-sweep", {"l_dp": l})
+                        for l in (280.0, 300.0, 340.0, 380.0, 420.0))
+SET_TITLES = {"scenarios": "(a) the four scenarios",
+              "stiff": "(b) stiff set: stick-slip points",
+              "non-stiff": "(c) non-stiff set: 5000 lbf, 280-420 m"}
+
+FULL = Mode(tolerances=(1e-4, 1e-5, 1e-6, 1e-7, 1e-8), t_end=1500.0, transient=1400.0,
+            segment=20.0, scipy_tolerances=(1e-4, 1e-5, 1e-6, 1e-7, 1e-8), rounds=3,
+            points=SCENARIO_POINTS + STIFF_POINTS + NONSTIFF_POINTS,
+            segment_points=("normal", "stick-slip", "bit-bounce", "stick-slip-bit-bounce",
+                            "30000 lbf, 600 m", "Fig 15: 30000 lbf, 20 RPM", "5000 lbf, 340 m"),
+            freq_cmd=tuple(FREQ_CMD), cmd_rounds=2)
+QUICK = Mode(tolerances=(1e-5, 1e-7), t_end=300.0, transient=250.0, segment=2.0,
+             scipy_tolerances=(1e-6,), rounds=1,
+             points=(SCENARIO_POINTS[1], STIFF_POINTS[1], NONSTIFF_POINTS[2]),
+             segment_points=("stick-slip",),
+             freq_cmd=("frequency", "--wob", "30000", "--rpm", "10:14:2", "--direction", "up",
+                       "--t-end", "300", "--transient", "250", "--quiet"), cmd_rounds=1)
+
+
+# --- errors and envelopes --------------------------------------------------------------------------
+
+def rel_errors(obs: dict, ref: dict) -> dict:
+    """Relative difference of each window observable."""
+    return {k: abs(obs[k] - ref[k]) / abs(ref[k]) for k in OBSERVABLES}
+
+
+def rel_error(obs: dict, ref: dict) -> float:
+    """Largest relative difference of the window observables."""
+    return max(rel_errors(obs, ref).values())
+
+
+def set_errors(runs: list[dict], ref: dict, ref_sampled: dict, converged: bool) -> None:
+    """Each run's error (None where the point does not converge or the run failed) and the
+    observable that sets it."""
+    for run in runs:
+        errs = rel_errors(run["obs"], ref_sampled if run.get("sampled") else ref)
+        worst = max(errs, key=errs.get)
+        ok = converged and run["status"] == "ok"
+        run.update(errs=errs, worst=worst if ok else None, err=errs[worst] if ok else None)
+
+
+def sampled_observables(t: np.ndarray, x: np.ndarray, phi_dot: np.ndarray, twist: np.ndarray
+                        ) -> dict:
+    """The window observables from a solution sampled at times t (trapezoidal mean twist)."""
+    return {"x_max": float(x.max()), "x_min": float(x.min()), "phidot_max": float(phi_dot.max()),
+            "twist_mean": float(np.trapezoid(twist, t) / (t[-1] - t[0]))}
+
+
+def result_observables(r) -> dict:
+    return {k: float(getattr(r, k)) for k in OBSERVABLES}
+
+
+def envelope(runs: list[dict]) -> list[tuple[float, float]]:
+    """Lower envelope (error, wall) of a method's runs: each point cheaper than every more
+    accurate one, sorted by increasing error."""
+    pts = sorted((r["err"], r["wall"]) for r in runs if r.get("err") is not None
+                 and math.isfinite(r["err"]) and r["err"] > 0)
+    out: list[tuple[float, float]] = []
+    for e, w in pts:
+        if not out or w < out[-1][1]:
+            out.append((e, w))
+    return out
+
+
+def time_at_error(env: list[tuple[float, float]], err: float) -> float | None:
+    """Wall time the enveloped method needs for error `err` (log-log interpolation); None if it
+    never got that accurate."""
+    if not env or err < env[0][0]:
+        return None
+    for (e0, w0), (e1, w1) in zip(env, env[1:]):
+        if e0 <= err <= e1:
+            s = (math.log(err) - math.log(e0)) / (math.log(e1) - math.log(e0))
+            return math.exp(math.log(w0) + s * (math.log(w1) - math.log(w0)))
+    return env[-1][1]
+
+
+def cheapest_within(runs: list[dict], err: float) -> dict | None:
+    """The fastest run with error <= err (a measured run, no interpolation)."""
+    ok = [r for r in runs if r.get("err") is not None and r["err"] <= err]
+    return min(ok, key=lambda r: r["wall"]) if ok else None
+
+
+# --- compiled LSODA (numbalsoda) --------------------------------------------------------------------
+
+class CompiledLSODA:
+    """numbalsoda's LSODA on a cfunc that calls ``_kernel.rhs`` and counts its calls."""
+
+    def __init__(self):
+        import numba
+        from numbalsoda import lsoda, lsoda_sig
+
+        n = K.N_PARAMS
+
+        @numba.cfunc(lsoda_sig)
+        def f(t, u, du, data):
+            p = numba.carray(data, (n + 1,))
+            du[0], du[1], du[2], du[3] = K.rhs(t, u[0], u[1], u[2], u[3], p)
+            p[n] += 1.0                        # f-evals counter after the parameters
+
+        self._f = f
+        self._lsoda = lsoda
+        self.address = f.address
+        self.run(kernel_params(derive(get_scenario("normal").params)), np.zeros(4),
+                 np.array([0.0, 0.01]), 1e-6)      # compile lsoda's njit driver, untimed
+
+    def run(self, p: np.ndarray, y0: np.ndarray, t_eval: np.ndarray, rtol: float) -> dict:
+        data = np.append(p, 0.0)
+        start = time.perf_counter()
+        u, ok = self._lsoda(self.address, np.array(y0, dtype=np.float64), t_eval, data=data,
+                            rtol=rtol, atol=rtol * ATOL_RATIO, mxstep=2**30)
+        wall = time.perf_counter() - start
+        return {"u": u, "ok": bool(ok), "wall": wall, "fev": int(data[K.N_PARAMS])}
+
+
+def load_compiled_lsoda() -> tuple[CompiledLSODA | None, str]:
+    try:
+        import numbalsoda  # noqa: F401
+    except ImportError as exc:
+        return None, (f"numbalsoda is not importable ({exc}); compiled LSODA skipped (optional: "
+                      "`pip install numbalsoda` needs CMake, a C++ and a Fortran compiler)")
+    from importlib.metadata import version
+    return CompiledLSODA(), f"numbalsoda {version('numbalsoda')}"
+
+
+# --- one point over the full span -----------------------------------------------------------------
+
+def settings(mode: Mode, rtol: float, atol: float, method: str = "rkf45",
+             t_end: float | None = None, transient: float | None = None) -> Settings:
+    """The mode's span (or the given one) with these tolerances and method; a reference
+    tolerance (rtol < 1e-10) brings the reference's largest step."""
+    return Settings(t_end=mode.t_end if t_end is None else t_end,
+                    transient=mode.transient if transient is None else transient,
+                    rtol=rtol, atol=atol, method=method,
+                    max_step=REF_MAX_STEP if rtol < 1e-10 else Settings.max_step)
+
+
+def run_record(r, method: str, rtol: float) -> dict:
+    return {"method": method, "rtol": rtol, "wall": r.wall_time, "steps": r.steps,
+            "rejected": r.rejected_steps, "fev": r.rhs_evals, "status": r.status.name.lower(),
+            "flags": [int(r.stick_slip), int(r.bit_bounce)], "obs": result_observables(r)}
+
+
+def bench_point(pt: Point, mode: Mode, lsoda_c: CompiledLSODA | None) -> dict:
+    """Reference, its check, then every method at every tolerance (interleaved rounds)."""
+    rec: dict = {"set": pt.set, "label": pt.label, "model": pt.model, "changes": pt.changes}
+    sample = {"sample_dt": SAMPLE_DT, "sample_from": mode.transient}
+    ref = simulate(pt.model, settings=settings(mode, *REF_TOL), **sample, **pt.changes)
+    chk = simulate(pt.model, settings=settings(mode, *CHECK_TOL), **sample, **pt.changes)
+    ref_obs, chk_obs = result_observables(ref), result_observables(chk)
+    ref_s = sampled_observables(ref.trajectory.t, ref.trajectory.x, ref.trajectory.phi_dot,
+                                ref.trajectory.twist)
+    chk_s = sampled_observables(chk.trajectory.t, chk.trajectory.x, chk.trajectory.phi_dot,
+                                chk.trajectory.twist)
+    gap = max(rel_error(chk_obs, ref_obs), rel_error(chk_s, ref_s))
+    rec.update(ref=ref_obs, ref_sampled=ref_s, gap=gap, converged=gap <= CONVERGED_GAP,
+               ref_steps=ref.steps, ref_wall=ref.wall_time,
+               ref_flags=[int(ref.stick_slip), int(ref.bit_bounce)],
+               ref_stick_fraction=ref.stick_fraction)
+    p = kernel_params(ref.coefficients)
+    t_eval = np.concatenate([[0.0], ref.trajectory.t])
+    jobs = [(m, tol) for tol in mode.tolerances for m in METHODS]
+    if lsoda_c is not None:
+        jobs += [(LSODA_C, tol) for tol in mode.tolerances]
+    best: dict = {}
+    for _ in range(mode.rounds):
+        for m, tol in jobs:
+            if m == LSODA_C:
+                out = lsoda_c.run(p, np.zeros(4), t_eval, tol)
+                u = out["u"][1:]
+                tw = p[K.P_PHI_MR0] + p[K.P_OMEGA] * t_eval[1:] - u[:, 2]
+                run = {"method": m, "rtol": tol, "wall": out["wall"], "steps": None,
+                       "rejected": None, "fev": out["fev"],
+                       "status": "ok" if out["ok"] else "failed",
+                       "flags": None, "obs": sampled_observables(t_eval[1:], u[:, 0], u[:, 3], tw),
+                       "sampled": True}
+            else:
+                r = simulate(pt.model, settings=settings(mode, tol, tol * ATOL_RATIO, m),
+                             **pt.changes)
+                run = run_record(r, m, tol)
+            key = (m, tol)
+            if key not in best or run["wall"] < best[key]["wall"]:
+                best[key] = run
+    runs = list(best.values())
+    set_errors(runs, ref_obs, ref_s, rec["converged"])
+    rec["runs"] = runs
+    return rec
+
+
+# --- the SciPy segment ------------------------------------------------------------------------------
+
+def bench_segment(pt: Point, mode: Mode, lsoda_c: CompiledLSODA | None) -> dict:
+    """[transient, transient + segment) from the reference's state at `transient`: drillsweep's
+    methods, compiled LSODA and SciPy's LSODA, Radau and BDF, each against a segment reference."""
+    from scipy.integrate import solve_ivp
+
+    lead = simulate(pt.model, settings=settings(mode, *REF_TOL, t_end=mode.transient,
+                                                transient=0.0), **pt.changes)
+    y0, phi_mr0 = handover(lead.final_state, lead.phi_mr_end)
+    seg = {"t_end": mode.segment, "transient": 0.0}
+    kw = {"initial_state": y0, "phi_mr0": phi_mr0, **pt.changes}
+    sample = {"sample_dt": SAMPLE_DT, "sample_from": 0.0}
+    ref = simulate(pt.model, settings=settings(mode, *REF_TOL, **seg), **sample, **kw)
+    chk = simulate(pt.model, settings=settings(mode, *CHECK_TOL, **seg), **sample, **kw)
+    tr = ref.trajectory
+    ref_obs, ref_s = result_observables(ref), sampled_observables(tr.t, tr.x, tr.phi_dot, tr.twist)
+    ct = chk.trajectory
+    gap = max(rel_error(result_observables(chk), ref_obs),
+              rel_error(sampled_observables(ct.t, ct.x, ct.phi_dot, ct.twist), ref_s))
+    p = kernel_params(ref.coefficients, phi_mr0)
+    t_eval = tr.t
+
+    def fun(t, y):
+        return K.rhs(t, y[0], y[1], y[2], y[3], p)
+
+    def jac(t, y):
+        out = np.empty((4, 4))
+        K.jacobian_matrix(t, y, p, out)
+        return out
+
+    fun(0.0, y0), jac(0.0, y0)               # compile the Python entry points, untimed
+
+    def sampled_run(method, tol, u, wall, fev, ok, extra=None):
+        tw = phi_mr0 + p[K.P_OMEGA] * t_eval - u[:, 2]
+        return {"method": method, "rtol": tol, "wall": wall, "steps": None, "fev": fev,
+                "status": "ok" if ok else "failed", "sampled": True,
+                "obs": sampled_observables(t_eval, u[:, 0], u[:, 3], tw), **(extra or {})}
+
+    runs = []
+    for tol in mode.tolerances:
+        for m in METHODS:
+            r = min((simulate(pt.model, settings=settings(mode, tol, tol * ATOL_RATIO, m, **seg),
+                              **kw) for _ in range(max(mode.rounds, 3))),
+                    key=lambda r: r.wall_time)
+            runs.append(run_record(r, m, tol))
+        if lsoda_c is not None:
+            out = min((lsoda_c.run(p, y0, t_eval, tol) for _ in range(max(mode.rounds, 3))),
+                      key=lambda o: o["wall"])
+            runs.append(sampled_run(LSODA_C, tol, out["u"], out["wall"], out["fev"], out["ok"]))
+    for tol in mode.scipy_tolerances:
+        for m in SCIPY_METHODS:
+            best = None
+            for _ in range(mode.rounds):
+                start = time.perf_counter()
+                sol = solve_ivp(fun, (0.0, mode.segment), y0, method=m, rtol=tol,
+                                atol=tol * ATOL_RATIO, jac=jac, t_eval=t_eval)
+                wall = time.perf_counter() - start
+                if best is None or wall < best[0]:
+                    best = (wall, sol)
+                if wall > 5.0:
+                    break                      # one round of a slow run is enough
+            wall, sol = best
+            u = sol.y.T if sol.success else np.full((t_eval.size, 4), np.nan)
+            runs.append(sampled_run(f"SciPy {m}", tol, u, wall, int(sol.nfev), sol.success,
+                                    {"njev": int(sol.njev), "nlu": int(sol.nlu)}))
+    converged = gap <= CONVERGED_GAP
+    set_errors(runs, ref_obs, ref_s, converged)
+    return {"label": pt.label, "set": pt.set, "gap": gap, "converged": converged,
+            "span": mode.segment, "start": mode.transient, "runs": runs}
+
+
+# --- the command lines -------------------------------------------------------------------------------
+
+def sweep_flags(path: Path) -> dict[str, dict[str, np.ndarray]]:
+    """Per line of a sweep file: coordinate values, stick-slip and bit-bounce flags, ok mask."""
+    import h5py
+
+    out = {}
+    with h5py.File(path, "r") as f:
+        for name, g in f.items():
+            if not isinstance(g, h5py.Group):
+                continue
+            coord = g.attrs["coordinate"]
+            out[name] = {"coord_name": str(coord), "coord": g[coord][()],
+                         "stick_slip": g["stick_slip"][()], "bit_bounce": g["bit_bounce"][()],
+                         "ok": (g["done"][()] == 1) & (g["status"][()] == 0)}
+    return out
+
+
+def compare_flags(a: dict, b: dict, select=None) -> tuple[int, int]:
+    """(agreeing, compared) points of two sweep files, both flags equal, where both are ok."""
+    agree = total = 0
+    for name, la in a.items():
+        lb = b[name]
+        mask = la["ok"] & lb["ok"]
+        if select is not None:
+            mask &= select(la["coord"])
+        same = (la["stick_slip"] == lb["stick_slip"]) & (la["bit_bounce"] == lb["bit_bounce"])
+        agree += int(np.sum(same & mask))
+        total += int(np.sum(mask))
+    return agree, total
+
+
+def run_command(args: list[str], cwd: str) -> float:
+    start = time.perf_counter()
+    proc = subprocess.run([PY, "-m", "drillsweep", *args], cwd=cwd, capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"failed: drillsweep {' '.join(args)}\n{proc.stderr[-2000:]}")
+    return wall
+
+
+def bench_frequency_command(mode: Mode, tmp: Path) -> dict:
+    """The whole frequency command per method (best of cmd_rounds, interleaved); flags vs rkf45."""
+    walls: dict[str, float] = {}
+    files: dict[str, Path] = {}
+    for _ in range(mode.cmd_rounds):
+        for m in METHODS:
+            out = tmp / f"F_{m}.h5"
+            w = run_command([*mode.freq_cmd, "--method", m, "--out", str(out), "--overwrite"],
+                            str(tmp))
+            walls[m] = min(walls.get(m, math.inf), w)
+            files[m] = out
+    flags = {m: sweep_flags(f) for m, f in files.items()}
+    base = flags["rkf45"]
+    line = next(iter(base.values()))
+    rows = []
+    for m in METHODS:
+        agree, total = compare_flags(base, flags[m])
+        line_m = next(iter(flags[m].values()))
+        rows.append({"method": m, "wall": walls[m], "agree": agree, "total": total,
+                     "stick_slip": line_m["stick_slip"].tolist(),
+                     "bit_bounce": line_m["bit_bounce"].tolist()})
+    rpm = (line["coord"] / RAD_S_PER_RPM).round(3).tolist()
+    return {"cmd": " ".join(["python -m drillsweep", *mode.freq_cmd]), "rpm": rpm, "rows": rows}
+
+
+def paper_specs(method: str, dest: Path) -> Path:
+    """Copies of sweeps/*.toml with ``method = "..."`` in every spec that describes a sweep."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for src in (ROOT / "sweeps").glob("*.toml"):
+        text = src.read_text()
+        if any(line.startswith("sweep") for line in text.splitlines()):
+            text = f'method = "{method}"\n' + text
+        (dest / src.name).write_text(text)
+    return dest / "paper.toml"
+
+
+#: Bands of the length sweeps of Figs 9, 12 and 13 [m]; every other point is "elsewhere".
+REGULAR_BAND = (280.0, 420.0)
+RESONANCE_BAND = (740.0, 820.0)
+BANDED_FILES = ("fig09.h5", "fig12.h5", "fig13.h5")
+
+
+def bench_paper(methods: list[str], tmp: Path) -> dict:
+    """``run sweeps/paper.toml`` per method; flags of every sweep file compared with rkf45's."""
+    walls, dirs = {}, {}
+    for m in methods:
+        spec = paper_specs(m, tmp / f"specs_{m}")
+        dirs[m] = tmp / f"results_{m}"
+        print(f"   paper run with {m} ...", flush=True)
+        walls[m] = run_command(["run", str(spec), "--out-dir", str(dirs[m]), "--quiet"], str(tmp))
+        print(f"   {walls[m]:.0f} s", flush=True)
+    out = {"walls": walls, "rows": []}
+    for m in methods:
+        if m == "rkf45":
+            continue
+        row = {"method": m, "files": {}}
+        for f in sorted(dirs["rkf45"].glob("*.h5")):
+            try:
+                a, b = sweep_flags(f), sweep_flags(dirs[m] / f.name)
+            except KeyError:
+                continue                       # not a sweep file (a trajectory)
+            if f.name in BANDED_FILES:
+                def band(lo, hi):
+                    return lambda c: (c >= lo - 1e-9) & (c <= hi + 1e-9)
+                reg, res = band(*REGULAR_BAND), band(*RESONANCE_BAND)
+                row["files"][f.name] = {
+                    "regular": compare_flags(a, b, reg), "resonance": compare_flags(a, b, res),
+                    "elsewhere": compare_flags(a, b, lambda c: ~reg(c) & ~res(c))}
+            else:
+                row["files"][f.name] = {"elsewhere": compare_flags(a, b)}
+        out["rows"].append(row)
+    return out
+
+
+# --- recommendation and targets ----------------------------------------------------------------------
+
+def set_runs(points: list[dict], set_name: str, method: str) -> list[dict]:
+    """Set-level runs of one method, one per tolerance: summed steps and wall time, largest error,
+    over the set's converging points."""
+    pts = [p for p in points if p["set"] == set_name and p["converged"]]
+    out = []
+    for tol in sorted({r["rtol"] for p in pts for r in p["runs"] if r["method"] == method},
+                      reverse=True):
+        rs = [next(r for r in p["runs"] if r["method"] == method and r["rtol"] == tol) for p in pts]
+        errs = [r["err"] for r in rs]
+        top = max(rs, key=lambda r: r["err"] or 0.0)
+        out.append({"method": method, "rtol": tol, "wall": sum(r["wall"] for r in rs),
+                    "worst": top.get("worst"),
+                    "steps": sum(r["steps"] for r in rs) if all(r["steps"] is not None for r in rs)
+                    else None,
+                    "fev": sum(r["fev"] for r in rs),
+                    "err": max(errs) if all(e is not None for e in errs) else None,
+                    "flag_diffs": sum(1 for r, p in zip(rs, pts)
+                                      if r["flags"] is not None and r["flags"] != p["ref_flags"]),
+                    "n": len(pts)})
+    return out
+
+
+def speedup(run: dict, rkf_env: list) -> float | None:
+    if run.get("err") is None:
+        return None
+    t = time_at_error(rkf_env, run["err"])
+    return None if t is None else t / run["wall"]
+
+
+def geomean(values: list[float]) -> float | None:
+    values = [v for v in values if v is not None and v > 0]
+    return math.exp(sum(map(math.log, values)) / len(values)) if values else None
+
+
+def recommend(points: list[dict], override: str | None) -> tuple[str, str]:
+    """The method to recommend and why: the fastest at equal error on the stiff set (geometric
+    mean of the speed-ups over rkf45) among those no slower than 1.1x rkf45 on the non-stiff set."""
+    if override:
+        return override, "chosen with --recommended"
+    others = [m for m in METHODS if m != "rkf45"]
+    if not others:
+        return "rkf45", "the only method in simulate.METHODS"
+    score = {}
+    for m in others:
+        stiff = geomean([speedup(r, envelope(set_runs(points, "stiff", "rkf45")))
+                         for r in set_runs(points, "stiff", m)])
+        ns = geomean([speedup(r, envelope(set_runs(points, "non-stiff", "rkf45")))
+                      for r in set_runs(points, "non-stiff", m)])
+        score[m] = (stiff or 0.0, ns or 0.0)
+    fair = [m for m in others if score[m][1] >= 1 / 1.1] or others
+    best = max(fair, key=lambda m: score[m][0])
+    why = ", ".join(f"{m}: stiff {s:.2f}x, non-stiff {n:.2f}x" for m, (s, n) in score.items())
+    return best, ("fastest at equal error on the stiff set among the methods within 1.1x of "
+                  f"rkf45 on the non-stiff set (geometric-mean speed-up over rkf45: {why})")
+
+
+# --- the report ---------------------------------------------------------------------------------------
+
+def fmt_e(v: float | None) -> str:
+    return "n/c" if v is None else f"{v:.1e}"
+
+
+def fmt_x(v: float | None) -> str:
+    return "" if v is None else f"{v:.2f}x"
+
+
+def fmt_n(v: int | None) -> str:
+    return "" if v is None else f"{v:,}"
+
+
+def method_order() -> list[str]:
+    return [*METHODS, LSODA_C]
+
+
+def run_table(runs: list[dict], rkf_env: list, first: str = "") -> list[str]:
+    head = ("| " + (f"{first} | " if first else "")
+            + "method | rtol | steps | f-evals | wall [s] | error | set by | speed-up vs rkf45 |")
+    sep = "|" + ("---|" if first else "") + "---|---:|---:|---:|---:|---:|---|---:|"
+    out = [head, sep]
+    for r in runs:
+        cells = ([r["_first"]] if first else []) + [
+            r["method"], f"{r['rtol']:.0e}", fmt_n(r.get("steps")), fmt_n(r.get("fev")),
+            f"{r['wall']:.3f}", fmt_e(r.get("err")), r.get("worst") or "",
+            "" if r["method"] == "rkf45" else fmt_x(speedup(r, rkf_env))]
+        out.append("| " + " | ".join(cells) + " |")
+    return out
+
+
+def sort_runs(runs: list[dict]) -> list[dict]:
+    order = {m: i for i, m in enumerate(method_order())}
+    return sorted(runs, key=lambda r: (order.get(r["method"], 99), -r["rtol"]))
+
+
+def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: dict | None,
+            rec: str, have_lsoda_c: bool) -> list[str]:
+    out = []
+    ss = next((p for p in points if p["label"] == "stick-slip"), None)
+    stiff_methods = [m for m in METHODS if m != "rkf45"]
+    if ss is not None and ss["converged"]:
+        best = {m: cheapest_within([r for r in ss["runs"] if r["method"] == m], TARGET_ERROR)
+                for m in method_order()}
+        rkf, lso = best.get("rkf45"), best.get(LSODA_C)
+        out.append(f"Stick-slip scenario, 1500 s, the fastest run with error <= {TARGET_ERROR:.0e}: "
+                   + "; ".join(f"{m} {b['wall']:.3f} s (rtol {b['rtol']:.0e}, error "
+                               f"{b['err']:.1e})" if b else f"{m}: none" for m, b in best.items()
+                               if m in METHODS or have_lsoda_c) + ".")
+        for m in stiff_methods:
+            b = best[m]
+            if b is None:
+                out.append(f"- {m}: no run reached error {TARGET_ERROR:.0e}: target **not met**.")
+                continue
+            vs_rkf = rkf["wall"] / b["wall"] if rkf else None
+            if have_lsoda_c and lso:
+                vs_l, what = lso["wall"] / b["wall"], "compiled LSODA"
+            else:
+                vs_l, what = segment_ratio(segments, "stick-slip", m), "SciPy LSODA per sim-s"
+            ok = (vs_l is not None and vs_l >= 2.0) and (vs_rkf is not None and vs_rkf >= 6.0)
+            out.append(f"- {m}: {fmt_x(vs_l)} faster than {what} (target >= 2x), {fmt_x(vs_rkf)} "
+                       f"faster than rkf45 (target >= 6x): **{'met' if ok else 'not met'}**.")
+        if not stiff_methods:
+            out.append(f"- rkf45 is the only method; compiled LSODA is "
+                       f"{fmt_x(rkf['wall'] / lso['wall']) if rkf and lso else 'n/a'} faster "
+                       "than rkf45 here. The targets for rodas/auto cannot be checked yet.")
+    ns = [p for p in points if p["set"] == "non-stiff" and p["converged"]]
+    if ns:
+        env = envelope(set_runs(points, "non-stiff", "rkf45"))
+        if rec == "rkf45":
+            out.append("Non-stiff set: the recommended method is rkf45 itself (ratio 1.00).")
+        else:
+            rs = set_runs(points, "non-stiff", rec)
+            eq = [(r["rtol"], r["wall"] / t) for r in rs
+                  if r["err"] is not None and (t := time_at_error(env, r["err"])) is not None]
+            same = {r["rtol"]: r["wall"] for r in set_runs(points, "non-stiff", "rkf45")}
+            st = [(r["rtol"], r["wall"] / same[r["rtol"]]) for r in rs if r["rtol"] in same]
+            worst = max((v for _, v in eq), default=None)
+            gm = geomean([v for _, v in eq])
+            out.append(
+                f"Non-stiff set (sum over its {len(ns)} points): {rec}'s time over rkf45's at equal "
+                "error " + ", ".join(f"{v:.2f} (rtol {t:.0e})" for t, v in eq)
+                + "; at the same rtol " + ", ".join(f"{v:.2f} ({t:.0e})" for t, v in st)
+                + f". Geometric mean at equal error {gm:.2f}, worst {worst:.2f} (target <= 1.1): "
+                f"**{'met' if worst is not None and worst <= 1.1 else 'not met'}**"
+                + ("" if worst is None or worst <= 1.1 or gm > 1.1 else " at every tolerance; met "
+                   "on the geometric mean") + ".")
+    if freq:
+        base = next(r for r in freq["rows"] if r["method"] == "rkf45")
+        for r in freq["rows"]:
+            if r["method"] == "rkf45":
+                continue
+            ratio = base["wall"] / r["wall"]
+            same = r["agree"] == r["total"]
+            out.append(f"Frequency command with {r['method']}: {ratio:.2f}x faster than rkf45 "
+                       f"(target >= 2.5x), flags equal at {r['agree']} of {r['total']} points: "
+                       f"**{'met' if ratio >= 2.5 and same else 'not met'}**.")
+    if paper:
+        for r in paper["rows"]:
+            regular = [v["regular"] for v in r["files"].values() if "regular" in v]
+            a, n = sum(x[0] for x in regular), sum(x[1] for x in regular)
+            out.append(f"Paper run with {r['method']}: flags on the regular band 280-420 m of "
+                       f"Figs 9, 12, 13 agree at {a} of {n} points: "
+                       f"**{'met' if a == n else 'not met'}**.")
+    return out
+
+
+def segment_ratio(segments: list[dict], label: str, method: str) -> float | None:
+    """SciPy LSODA's time over `method`'s at error <= TARGET_ERROR on a segment."""
+    seg = next((s for s in segments if s["label"] == label), None)
+    if seg is None:
+        return None
+    a = cheapest_within([r for r in seg["runs"] if r["method"] == "SciPy LSODA"], TARGET_ERROR)
+    b = cheapest_within([r for r in seg["runs"] if r["method"] == method], TARGET_ERROR)
+    return a["wall"] / b["wall"] if a and b else None
+
+
+def render(mode: Mode, args, info: dict, points: list[dict], segments: list[dict],
+           freq: dict | None, paper: dict | None, lsoda_note: str, have_lsoda_c: bool,
+           rec: tuple[str, str], load_end: float) -> str:
+    flags = (" --quick" if args.quick else "") + (" --paper" if args.paper else "")
+    out = [
+        (f"Measured {info['date']} with `python benchmarks/bench_methods.py{flags}` at commit "
+         f"{info['commit']}{' (with uncommitted changes)' if info['dirty'] else ''}. "
+         f"Methods of `simulate.METHODS`: {', '.join(METHODS)}; compiled LSODA: {lsoda_note}."),
+        "",
+        (f"Machine: {info['cpu']}, {info['cores']} cores; Python {info['python']}, numba "
+         f"{info['numba']}, numpy {info['numpy']}, SciPy {info['scipy']}. Load average "
+         f"{info['load']:.1f} at start and {load_end:.1f} at end (a shared machine); times are the "
+         f"best of {mode.rounds} interleaved rounds. What each number means: the docstring of "
+         "`benchmarks/bench_methods.py`. Figure: `docs/figures/work_precision.png`."),
+        "",
+        (f"Every point: zero start, {mode.t_end:g} s, window [{mode.transient:g}, {mode.t_end:g}) s; "
+         f"atol = rtol x {ATOL_RATIO:g}; drillsweep with max_step 0.01 s; error = largest relative "
+         f"error of {', '.join(OBSERVABLES)} against rkf45 at rtol {REF_TOL[0]:.0e} (n/c: the point "
+         "does not converge, see the ref gap)."),
+    ]
+    rec_m, why = rec
+    out += ["", "### Summary", "", f"Recommended method: **{rec_m}** ({why}).", ""]
+    out += [f"- {line}" if not line.startswith("- ") else f"  {line}"
+            for line in targets(points, segments, freq, paper, rec_m, have_lsoda_c)]
+
+    # the points
+    out += ["", "### Points and their references", "",
+            ("| set | point | flags (stick-slip, bit-bounce) | stick fraction | ref steps | ref gap "
+             "(1e-12 vs 1e-11) | converges |"), "|---|---|---|---:|---:|---:|---|"]
+    for p in points:
+        out.append(f"| {p['set']} | {p['label']} | {p['ref_flags'][0]}, {p['ref_flags'][1]} | "
+                   f"{p['ref_stick_fraction']:.3f} | {p['ref_steps']:,} | {p['gap']:.1e} | "
+                   f"{'yes' if p['converged'] else '**no** (chaotic)'} |")
+
+    for set_name, title in SET_TITLES.items():
+        pts = [p for p in points if p["set"] == set_name]
+        if not pts:
+            continue
+        out += ["", f"### Work-precision {title}", ""]
+        if set_name == "scenarios":
+            for p in pts:
+                rkf_env = envelope([r for r in p["runs"] if r["method"] == "rkf45"])
+                out += [f"**{p['label']}** (ref gap {p['gap']:.1e}"
+                        + ("" if p["converged"] else "; does not converge: times only") + ")", ""]
+                out += run_table(sort_runs(p["runs"]), rkf_env) + [""]
+        else:
+            conv = [p for p in pts if p["converged"]]
+            out += [(f"Sum over the {len(conv)} converging points "
+                     f"({', '.join(p['label'] for p in conv) or 'none'}): steps, f-evals and wall "
+                     "time summed, error the largest; *flags* = points whose flags differ from the "
+                     "reference's."), ""]
+            if conv:
+                rkf_env = envelope(set_runs(points, set_name, "rkf45"))
+                rows = [r for m in method_order() for r in set_runs(points, set_name, m)]
+                table = run_table(rows, rkf_env)
+                table[0] += " flags |"
+                table[1] += "---:|"
+                for i, r in enumerate(rows):
+                    table[i + 2] += f" {r['flag_diffs'] if r['method'] != LSODA_C else ''} |"
+                out += table
+            nonconv = [p for p in pts if not p["converged"]]
+            if nonconv:
+                out += ["", "Points that do not converge (times at rtol "
+                        f"{mode.tolerances[-1]:.0e}; errors meaningless): "
+                        + "; ".join(f"{p['label']}: " + ", ".join(
+                            f"{r['method']} {r['wall']:.3f} s" for r in sort_runs(p["runs"])
+                            if r["rtol"] == mode.tolerances[-1]) for p in nonconv) + "."]
+            out += ["", "Per point, the fastest run with error <= "
+                    f"{TARGET_ERROR:.0e} (wall [s], rtol):", "",
+                    "| point | " + " | ".join(method_order()) + " |",
+                    "|---|" + "---:|" * len(method_order())]
+            for p in conv:
+                cells = []
+                for m in method_order():
+                    b = cheapest_within([r for r in p["runs"] if r["method"] == m], TARGET_ERROR)
+                    cells.append(f"{b['wall']:.3f} ({b['rtol']:.0e})" if b else "-")
+                out.append(f"| {p['label']} | " + " | ".join(cells) + " |")
+
+    if segments:
+        out += ["", (f"### SciPy `solve_ivp` on a segment: [{mode.transient:g}, "
+                     f"{mode.transient + mode.segment:g}) s from the reference's state"), "",
+                ("Wall time per simulated second; SciPy with the jitted `_kernel.rhs` and "
+                 "`jac=_kernel.jacobian_matrix`; errors of sampled observables (1 ms) for LSODA, "
+                 "Radau and BDF. *vs rkf45* = speed-up at equal error on the segment."), ""]
+        for s in segments:
+            rkf_env = envelope([r for r in s["runs"] if r["method"] == "rkf45"])
+            out += [f"**{s['label']}** (segment ref gap {s['gap']:.1e}"
+                    + ("" if s["converged"] else "; does not converge: times only") + ")", "",
+                    "| method | rtol | f-evals | wall per sim-s [ms] | error | vs rkf45 |",
+                    "|---|---:|---:|---:|---:|---:|"]
+            for r in sorted(s["runs"], key=lambda r: (r["method"] not in METHODS,
+                                                       r["method"], -r["rtol"])):
+                out.append(f"| {r['method']} | {r['rtol']:.0e} | {fmt_n(r['fev'])} | "
+                           f"{1e3 * r['wall'] / s['span']:.2f} | {fmt_e(r.get('err'))} | "
+                           f"{'' if r['method'] == 'rkf45' else fmt_x(speedup(r, rkf_env))} |")
+            out.append("")
+
+    if freq:
+        out += ["", f"### The stick-dominated sweep `{freq['cmd']} --method M`", "",
+                (f"Whole-command wall time (start-up and file writing included), best of "
+                 f"{mode.cmd_rounds}; flags of each point against rkf45's. Speeds "
+                 f"{freq['rpm'][0]:g}-{freq['rpm'][-1]:g} RPM, followed."), "",
+                "| method | wall [s] | speed-up | flags equal to rkf45's | stick-slip flags | "
+                "bit-bounce flags |", "|---|---:|---:|---:|---|---|"]
+        base = next(r for r in freq["rows"] if r["method"] == "rkf45")["wall"]
+        for r in freq["rows"]:
+            out.append(f"| {r['method']} | {r['wall']:.1f} | {base / r['wall']:.2f}x | "
+                       f"{r['agree']} of {r['total']} | {''.join(map(str, r['stick_slip']))} | "
+                       f"{''.join(map(str, r['bit_bounce']))} |")
+    if paper:
+        out += ["", "### `python -m drillsweep run sweeps/paper.toml` per method", "",
+                "| method | wall [s] |", "|---|---:|"]
+        out += [f"| {m} | {w:.0f} |" for m, w in paper["walls"].items()]
+        for r in paper["rows"]:
+            out += ["", f"Flags of {r['method']} against rkf45 (agreeing / compared points, both "
+                    "flags, restarted and followed lines):", "",
+                    "| file | 280-420 m | 740-820 m | elsewhere |", "|---|---:|---:|---:|"]
+            for name, v in r["files"].items():
+                cells = [pct(v[k]) if k in v else "" for k in ("regular", "resonance", "elsewhere")]
+                out.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(out)
+
+
+def pct(pair: tuple[int, int]) -> str:
+    a, n = pair
+    return f"{a}/{n} ({100 * a / n:.1f} %)" if n else "-"
+
+
+# --- the figure -------------------------------------------------------------------------------------
+
+def figure(points: list[dict], segments: list[dict], path: Path) -> None:
+    """Log error against log wall time: one panel per scenario, one per set (summed), and the
+    stick-slip segment with SciPy."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = []
+    for p in points:
+        if p["set"] == "scenarios":
+            panels.append((f"{p['label']}, 1500 s", p["runs"], p["converged"]))
+    for set_name in ("stiff", "non-stiff"):
+        if any(p["set"] == set_name and p["converged"] for p in points):
+            runs = [r for m in method_order() for r in set_runs(points, set_name, m)]
+            panels.append((f"{set_name} set (summed)", runs, True))
+    for s in segments:
+        if s["label"] == "stick-slip":
+            panels.append((f"stick-slip, {s['span']:g} s segment", s["runs"], s["converged"]))
+    n = len(panels)
+    cols = min(n, 4)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    methods = sorted({r["method"] for _, runs, _ in panels for r in runs},
+                     key=lambda m: (m not in METHODS, m != LSODA_C, m))
+    colors = {m: f"C{i}" for i, m in enumerate(methods)}
+    for ax, (title, runs, conv) in zip(axes.flat, panels):
+        for m in methods:
+            rs = sorted((r for r in runs if r["method"] == m and r.get("err")),
+                        key=lambda r: -r["rtol"])
+            if rs:
+                ax.loglog([r["wall"] for r in rs], [r["err"] for r in rs], "o-", ms=3,
+                          color=colors[m], label=m)
+        if not conv:
+            ax.text(0.5, 0.5, "does not converge\n(chaotic): no error", ha="center",
+                    va="center", transform=ax.transAxes)
+        ax.axhline(TARGET_ERROR, color="0.7", lw=0.8, ls="--")
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("wall time [s]")
+        ax.set_ylabel("max rel. error of observables")
+        ax.grid(True, which="both", lw=0.3)
+    for ax in axes.flat[n:]:
+        ax.axis("off")
+    handles = [plt.Line2D([], [], color=colors[m], marker="o", ms=3, label=m) for m in methods]
+    fig.legend(handles=handles, loc="lower center", ncol=len(methods), fontsize=8,
+               frameon=False)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# --- main ---------------------------------------------------------------------------------------------
+
+def machine_info() -> dict:
+    cpu = "unknown CPU"
+    try:
+        with open("/proc/cpuinfo") as fh:
+            cpu = next(line.split(":", 1)[1].strip() for line in fh if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    import numba
+    import scipy
+
+    def git(*a):
+        return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout.strip()
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numba": numba.__version__, "numpy": np.__version__, "scipy": scipy.__version__,
+            "commit": git("rev-parse", "--short", "HEAD"),
+            "dirty": bool(git("status", "--porcelain", "--", "drillsweep")),
+            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load": os.getloadavg()[0]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="two tolerances, 300 s spans, one point per set (about 1 min)")
+    ap.add_argument("--paper", action="store_true",
+                    help="also time `run sweeps/paper.toml` with rkf45 and the recommended method "
+                         "(several minutes each)")
+    ap.add_argument("--recommended", choices=tuple(METHODS), default=None,
+                    help="the method the commands are compared with (default: from the numbers)")
+    ap.add_argument("--no-commands", action="store_true", help="skip the frequency command")
+    group = ap.add_mutually_exclusive_group()
+    group.add_argument("--write", dest="write", action="store_true", default=None,
+                       help="write the Methods section and the figure (default for a full run)")
+    group.add_argument("--no-write", dest="write", action="store_false")
+    args = ap.parse_args(argv)
+    mode = QUICK if args.quick else FULL
+    write = (not args.quick) if args.write is None else args.write
+
+    info = machine_info()
+    print(f"{info['cpu']}, {info['cores']} cores, load {info['load']:.1f}; methods: "
+          f"{', '.join(METHODS)}", flush=True)
+    warm_up()
+    for m in METHODS:                          # compile or load every stepper, untimed
+        simulate("stick-slip", t_end=0.5, transient=0.0, method=m)
+    lsoda_c, lsoda_note = load_compiled_lsoda()
+    print(lsoda_note, flush=True)
+    points, segments = [], []
+    for pt in mode.points:
+        t0 = time.perf_counter()
+        points.append(bench_point(pt, mode, lsoda_c))
+        p = points[-1]
+        print(f"  {pt.set:10s} {pt.label:28s} gap {p['gap']:.1e} "
+              f"flags {p['ref_flags']}  {time.perf_counter() - t0:.0f} s", flush=True)
+    for pt in mode.points:
+        if pt.label in mode.segment_points:
+            t0 = time.perf_counter()
+            segments.append(bench_segment(pt, mode, lsoda_c))
+            print(f"  segment {pt.label:28s} gap {segments[-1]['gap']:.1e}  "
+                  f"{time.perf_counter() - t0:.0f} s", flush=True)
+    rec = recommend(points, args.recommended)
+    freq = paper = None
+    with tempfile.TemporaryDirectory() as tmp:
+        if not args.no_commands:
+            print("frequency command ...", flush=True)
+            freq = bench_frequency_command(mode, Path(tmp))
+        if args.paper:
+            print("paper run ...", flush=True)
+            paper = bench_paper(list(dict.fromkeys(["rkf45", rec[0]])), Path(tmp))
+    text = render(mode, args, info, points, segments, freq, paper, lsoda_note,
+                  lsoda_c is not None, rec, os.getloadavg()[0])
+    print("\n" + text)
+    BUILD.mkdir(exist_ok=True)
+    raw = BUILD / ("methods_quick.json" if args.quick else "methods.json")
+    raw.write_text(json.dumps({"info": info, "points": points, "segments": segments,
+                               "freq": freq, "paper": paper}, indent=1, default=float))
+    if write:
+        write_section(SECTION, text)
+        figure(points, segments, FIGURE)
+        print(f"\nwrote the '## {SECTION}' section of {RESULTS.relative_to(ROOT)} and "
+              f"{FIGURE.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
