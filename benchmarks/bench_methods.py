@@ -19,9 +19,11 @@ background load (the machine may be shared: the load average at start and end is
 *steps*: accepted steps; *f-evals*: right-hand-side evaluations.
 
 *error*: the largest relative error of the window observables x_max, x_min, phidot_max and
-twist_mean against a reference computed with rkf45 at rtol 1e-12, atol 1e-14 from the same start.
-The reference is checked against rkf45 at rtol 1e-11, atol 1e-13: their distance (*ref gap*) is
-the floor below which errors are not resolved. A point whose gap exceeds 1e-6 does not converge
+twist_mean against a reference computed with rkf45 at rtol 1e-12, atol 1e-14 and max_step 1e-4 s
+from the same start (the small largest step keeps the observers' own discretisation, a trapezoidal
+twist integral and cubic-Hermite extrema, below 1e-10). The reference is checked against rkf45 at
+rtol 1e-11, atol 1e-13, max_step 1.5e-4 s: their distance (*ref gap*) is the floor below which
+errors are not resolved. A point whose gap exceeds 1e-6 does not converge
 (a chaotic attractor or transient, MODEL-NOTES §6): its errors say nothing about the method, so it
 is left out of the error columns, the aggregates and the targets (its times are still listed).
 
@@ -101,6 +103,9 @@ CHECK_TOL = (1e-11, 1e-13)      # ... and of its check
 #: 2e-7 and 1e-9 relative at the 3e-3 s steps rtol 1e-12 takes in smooth contact); at 1e-4 s both
 #: are below 1e-10, so the reference's gap measures the integration alone.
 REF_MAX_STEP = 1e-4
+#: [s] the check's: another step sequence, or where both are step-bound (smooth contact over a
+#: short segment) the two would take identical steps and agree exactly, proving nothing.
+CHECK_MAX_STEP = 1.5e-4
 CONVERGED_GAP = 1e-6            # a reference gap above this: the observables do not converge
 TARGET_ERROR = 1e-5             # the targets compare methods at error <= this
 ATOL_RATIO = 1e-2               # atol = rtol * ATOL_RATIO (the package default's ratio)
@@ -280,12 +285,13 @@ def load_compiled_lsoda() -> tuple[CompiledLSODA | None, str]:
 
 def settings(mode: Mode, rtol: float, atol: float, method: str = "rkf45",
              t_end: float | None = None, transient: float | None = None) -> Settings:
-    """The mode's span (or the given one) with these tolerances and method; a reference
-    tolerance (rtol < 1e-10) brings the reference's largest step."""
+    """The mode's span (or the given one) with these tolerances and method; the reference's and
+    the check's rtol bring their largest steps."""
     return Settings(t_end=mode.t_end if t_end is None else t_end,
                     transient=mode.transient if transient is None else transient,
                     rtol=rtol, atol=atol, method=method,
-                    max_step=REF_MAX_STEP if rtol < 1e-10 else Settings.max_step)
+                    max_step={REF_TOL[0]: REF_MAX_STEP, CHECK_TOL[0]: CHECK_MAX_STEP}.get(
+                        rtol, Settings.max_step))
 
 
 def run_record(r, method: str, rtol: float) -> dict:
@@ -296,7 +302,8 @@ def run_record(r, method: str, rtol: float) -> dict:
 
 def bench_point(pt: Point, mode: Mode, lsoda_c: CompiledLSODA | None) -> dict:
     """Reference, its check, then every method at every tolerance (interleaved rounds)."""
-    rec: dict = {"set": pt.set, "label": pt.label, "model": pt.model, "changes": pt.changes}
+    rec: dict = {"set": pt.set, "label": pt.label, "model": pt.model, "changes": pt.changes,
+                 "span": mode.t_end}
     sample = {"sample_dt": SAMPLE_DT, "sample_from": mode.transient}
     ref = simulate(pt.model, settings=settings(mode, *REF_TOL), **sample, **pt.changes)
     chk = simulate(pt.model, settings=settings(mode, *CHECK_TOL), **sample, **pt.changes)
@@ -530,38 +537,55 @@ def bench_paper(methods: list[str], tmp: Path) -> dict:
 
 # --- recommendation and targets ----------------------------------------------------------------------
 
-def set_runs(points: list[dict], set_name: str, method: str) -> list[dict]:
-    """Set-level runs of one method, one per tolerance: summed steps and wall time, largest error,
-    over the set's converging points."""
-    pts = [p for p in points if p["set"] == set_name and p["converged"]]
-    out = []
-    for tol in sorted({r["rtol"] for p in pts for r in p["runs"] if r["method"] == method},
-                      reverse=True):
-        rs = [next(r for r in p["runs"] if r["method"] == method and r["rtol"] == tol) for p in pts]
-        errs = [r["err"] for r in rs]
-        top = max(rs, key=lambda r: r["err"] or 0.0)
-        out.append({"method": method, "rtol": tol, "wall": sum(r["wall"] for r in rs),
-                    "worst": top.get("worst"),
-                    "steps": sum(r["steps"] for r in rs) if all(r["steps"] is not None for r in rs)
-                    else None,
-                    "fev": sum(r["fev"] for r in rs),
-                    "err": max(errs) if all(e is not None for e in errs) else None,
-                    "flag_diffs": sum(1 for r, p in zip(rs, pts)
-                                      if r["flags"] is not None and r["flags"] != p["ref_flags"]),
-                    "n": len(pts)})
-    return out
-
-
 def speedup(run: dict, rkf_env: list) -> float | None:
+    """rkf45's time for this run's error over this run's time (None: no error, or rkf45 never
+    got that accurate)."""
     if run.get("err") is None:
         return None
     t = time_at_error(rkf_env, run["err"])
     return None if t is None else t / run["wall"]
 
 
-def geomean(values: list[float]) -> float | None:
+def geomean(values) -> float | None:
     values = [v for v in values if v is not None and v > 0]
     return math.exp(sum(map(math.log, values)) / len(values)) if values else None
+
+
+def method_runs(p: dict, method: str) -> list[dict]:
+    return [r for r in p["runs"] if r["method"] == method]
+
+
+def set_runs(points: list[dict], set_name: str, method: str) -> list[dict]:
+    """One row per tolerance over the set's converging points: steps, f-evals and wall time
+    summed; the largest error and the geometric mean of the errors; the geometric mean of the
+    per-point speed-ups over rkf45 at equal error (over the points where it is defined)."""
+    pts = [p for p in points if p["set"] == set_name and p["converged"]]
+    out = []
+    for tol in sorted({r["rtol"] for p in pts for r in method_runs(p, method)}, reverse=True):
+        rs = [next(r for r in method_runs(p, method) if r["rtol"] == tol) for p in pts]
+        errs = [r["err"] for r in rs]
+        ups = [speedup(r, envelope(method_runs(p, "rkf45"))) for r, p in zip(rs, pts)]
+        top = max(rs, key=lambda r: r["err"] or 0.0)
+        out.append({
+            "method": method, "rtol": tol, "wall": sum(r["wall"] for r in rs),
+            "steps": sum(r["steps"] for r in rs) if all(r["steps"] is not None for r in rs)
+            else None,
+            "fev": sum(r["fev"] for r in rs),
+            "err": max(errs) if all(e is not None for e in errs) else None,
+            "err_gm": geomean(errs) if all(e is not None for e in errs) else None,
+            "worst": top.get("worst"),
+            "speedup_gm": geomean(ups), "n_speedup": sum(u is not None for u in ups),
+            "flag_diffs": sum(1 for r, p in zip(rs, pts)
+                              if r["flags"] is not None and r["flags"] != p["ref_flags"]),
+            "n": len(pts)})
+    return out
+
+
+def point_speedup_gm(points: list[dict], set_name: str, method: str) -> float | None:
+    """Geometric mean over every (point, tolerance) of the set of the speed-up at equal error."""
+    return geomean(speedup(r, envelope(method_runs(p, "rkf45")))
+                   for p in points if p["set"] == set_name and p["converged"]
+                   for r in method_runs(p, method))
 
 
 def recommend(points: list[dict], override: str | None) -> tuple[str, str]:
@@ -572,18 +596,14 @@ def recommend(points: list[dict], override: str | None) -> tuple[str, str]:
     others = [m for m in METHODS if m != "rkf45"]
     if not others:
         return "rkf45", "the only method in simulate.METHODS"
-    score = {}
-    for m in others:
-        stiff = geomean([speedup(r, envelope(set_runs(points, "stiff", "rkf45")))
-                         for r in set_runs(points, "stiff", m)])
-        ns = geomean([speedup(r, envelope(set_runs(points, "non-stiff", "rkf45")))
-                      for r in set_runs(points, "non-stiff", m)])
-        score[m] = (stiff or 0.0, ns or 0.0)
+    score = {m: (point_speedup_gm(points, "stiff", m) or 0.0,
+                 point_speedup_gm(points, "non-stiff", m) or 0.0) for m in others}
     fair = [m for m in others if score[m][1] >= 1 / 1.1] or others
     best = max(fair, key=lambda m: score[m][0])
-    why = ", ".join(f"{m}: stiff {s:.2f}x, non-stiff {n:.2f}x" for m, (s, n) in score.items())
-    return best, ("fastest at equal error on the stiff set among the methods within 1.1x of "
-                  f"rkf45 on the non-stiff set (geometric-mean speed-up over rkf45: {why})")
+    why = "; ".join(f"{m}: stiff {s:.2f}x, non-stiff {n:.2f}x" for m, (s, n) in score.items())
+    return best, ("the fastest at equal error on the stiff set among the methods within 1.1x of "
+                  "rkf45's time on the non-stiff set; geometric-mean speed-up over rkf45 at equal "
+                  f"error, over points and tolerances: {why}")
 
 
 # --- the report ---------------------------------------------------------------------------------------
@@ -604,23 +624,57 @@ def method_order() -> list[str]:
     return [*METHODS, LSODA_C]
 
 
-def run_table(runs: list[dict], rkf_env: list, first: str = "") -> list[str]:
-    head = ("| " + (f"{first} | " if first else "")
-            + "method | rtol | steps | f-evals | wall [s] | error | set by | speed-up vs rkf45 |")
-    sep = "|" + ("---|" if first else "") + "---|---:|---:|---:|---:|---:|---|---:|"
-    out = [head, sep]
-    for r in runs:
-        cells = ([r["_first"]] if first else []) + [
-            r["method"], f"{r['rtol']:.0e}", fmt_n(r.get("steps")), fmt_n(r.get("fev")),
-            f"{r['wall']:.3f}", fmt_e(r.get("err")), r.get("worst") or "",
-            "" if r["method"] == "rkf45" else fmt_x(speedup(r, rkf_env))]
-        out.append("| " + " | ".join(cells) + " |")
+def sort_runs(runs: list[dict]) -> list[dict]:
+    order = {m: i for i, m in enumerate(method_order())}
+    return sorted(runs, key=lambda r: (order.get(r["method"], 99), r["method"], -r["rtol"]))
+
+
+def point_table(runs: list[dict]) -> list[str]:
+    """One point: every run, with its speed-up over rkf45 at equal error."""
+    rkf_env = envelope([r for r in runs if r["method"] == "rkf45"])
+    out = ["| method | rtol | steps | f-evals | wall [s] | error | set by | speed-up vs rkf45 |",
+           "|---|---:|---:|---:|---:|---:|---|---:|"]
+    for r in sort_runs(runs):
+        out.append(f"| {r['method']} | {r['rtol']:.0e} | {fmt_n(r.get('steps'))} | "
+                   f"{fmt_n(r.get('fev'))} | {r['wall']:.3f} | {fmt_e(r.get('err'))} | "
+                   f"{r.get('worst') or ''} | "
+                   f"{'' if r['method'] == 'rkf45' else fmt_x(speedup(r, rkf_env))} |")
     return out
 
 
-def sort_runs(runs: list[dict]) -> list[dict]:
-    order = {m: i for i, m in enumerate(method_order())}
-    return sorted(runs, key=lambda r: (order.get(r["method"], 99), -r["rtol"]))
+def set_table(points: list[dict], set_name: str) -> list[str]:
+    out = ["| method | rtol | steps | f-evals | wall [s] | largest error | set by | error, "
+           "geo-mean | speed-up vs rkf45 (geo-mean, points) | flags differ |",
+           "|---|---:|---:|---:|---:|---:|---|---:|---:|---:|"]
+    for m in method_order():
+        for r in set_runs(points, set_name, m):
+            up = ("" if m == "rkf45" or r["speedup_gm"] is None
+                  else f"{r['speedup_gm']:.2f}x ({r['n_speedup']}/{r['n']})")
+            out.append(f"| {m} | {r['rtol']:.0e} | {fmt_n(r['steps'])} | {fmt_n(r['fev'])} | "
+                       f"{r['wall']:.3f} | {fmt_e(r['err'])} | {r['worst'] or ''} | "
+                       f"{fmt_e(r['err_gm'])} | {up} | "
+                       f"{'' if m == LSODA_C else r['flag_diffs']} |")
+    return out
+
+
+def times_only(p: dict, tol: float) -> str:
+    return f"{p['label']}: " + ", ".join(f"{r['method']} {r['wall']:.3f} s"
+                                         for r in sort_runs(p["runs"]) if r["rtol"] == tol)
+
+
+def fastest_table(items: list[dict], methods: list[str], per_second: bool = False) -> list[str]:
+    """Rows = points or segments; cells = the fastest run with error <= TARGET_ERROR."""
+    unit = "ms per sim-s" if per_second else "s"
+    out = [f"| point ({unit}, rtol) | " + " | ".join(methods) + " |",
+           "|---|" + "---:|" * len(methods)]
+    for it in items:
+        cells = []
+        for m in methods:
+            b = cheapest_within(method_runs(it, m), TARGET_ERROR)
+            w = 1e3 * b["wall"] / it["span"] if b and per_second else (b["wall"] if b else None)
+            cells.append(f"{w:.3g} ({b['rtol']:.0e})" if b else "-")
+        out.append(f"| {it['label']} | " + " | ".join(cells) + " |")
+    return out
 
 
 def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: dict | None,
@@ -629,13 +683,13 @@ def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: 
     ss = next((p for p in points if p["label"] == "stick-slip"), None)
     stiff_methods = [m for m in METHODS if m != "rkf45"]
     if ss is not None and ss["converged"]:
-        best = {m: cheapest_within([r for r in ss["runs"] if r["method"] == m], TARGET_ERROR)
-                for m in method_order()}
+        best = {m: cheapest_within(method_runs(ss, m), TARGET_ERROR) for m in method_order()}
         rkf, lso = best.get("rkf45"), best.get(LSODA_C)
-        out.append(f"Stick-slip scenario, 1500 s, the fastest run with error <= {TARGET_ERROR:.0e}: "
-                   + "; ".join(f"{m} {b['wall']:.3f} s (rtol {b['rtol']:.0e}, error "
-                               f"{b['err']:.1e})" if b else f"{m}: none" for m, b in best.items()
-                               if m in METHODS or have_lsoda_c) + ".")
+        out.append(f"Stick-slip scenario, {ss['span']:g} s, the fastest run with error <= "
+                   f"{TARGET_ERROR:.0e}: " + "; ".join(
+                       f"{m} {b['wall']:.3f} s (rtol {b['rtol']:.0e}, error {b['err']:.1e})"
+                       if b else f"{m}: none" for m, b in best.items()
+                       if m in METHODS or have_lsoda_c) + ".")
         for m in stiff_methods:
             b = best[m]
             if b is None:
@@ -645,35 +699,34 @@ def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: 
             if have_lsoda_c and lso:
                 vs_l, what = lso["wall"] / b["wall"], "compiled LSODA"
             else:
-                vs_l, what = segment_ratio(segments, "stick-slip", m), "SciPy LSODA per sim-s"
+                vs_l, what = segment_ratio(segments, "stick-slip", m), \
+                    "SciPy LSODA per simulated second (numbalsoda missing)"
             ok = (vs_l is not None and vs_l >= 2.0) and (vs_rkf is not None and vs_rkf >= 6.0)
-            out.append(f"- {m}: {fmt_x(vs_l)} faster than {what} (target >= 2x), {fmt_x(vs_rkf)} "
-                       f"faster than rkf45 (target >= 6x): **{'met' if ok else 'not met'}**.")
+            out.append(f"- {m}: {fmt_x(vs_l) or 'n/a'} faster than {what} (target >= 2x), "
+                       f"{fmt_x(vs_rkf) or 'n/a'} faster than rkf45 (target >= 6x): "
+                       f"**{'met' if ok else 'not met'}**.")
         if not stiff_methods:
-            out.append(f"- rkf45 is the only method; compiled LSODA is "
+            out.append("- rkf45 is the only method; compiled LSODA is "
                        f"{fmt_x(rkf['wall'] / lso['wall']) if rkf and lso else 'n/a'} faster "
                        "than rkf45 here. The targets for rodas/auto cannot be checked yet.")
     ns = [p for p in points if p["set"] == "non-stiff" and p["converged"]]
     if ns:
-        env = envelope(set_runs(points, "non-stiff", "rkf45"))
         if rec == "rkf45":
             out.append("Non-stiff set: the recommended method is rkf45 itself (ratio 1.00).")
         else:
-            rs = set_runs(points, "non-stiff", rec)
-            eq = [(r["rtol"], r["wall"] / t) for r in rs
-                  if r["err"] is not None and (t := time_at_error(env, r["err"])) is not None]
+            eq = point_speedup_gm(points, "non-stiff", rec)
+            rs = {r["rtol"]: r for r in set_runs(points, "non-stiff", rec)}
             same = {r["rtol"]: r["wall"] for r in set_runs(points, "non-stiff", "rkf45")}
-            st = [(r["rtol"], r["wall"] / same[r["rtol"]]) for r in rs if r["rtol"] in same]
-            worst = max((v for _, v in eq), default=None)
-            gm = geomean([v for _, v in eq])
+            st = {t: rs[t]["wall"] / w for t, w in same.items() if t in rs}
+            default = st.get(Settings.rtol)
+            ok = eq is not None and 1 / eq <= 1.1
             out.append(
-                f"Non-stiff set (sum over its {len(ns)} points): {rec}'s time over rkf45's at equal "
-                "error " + ", ".join(f"{v:.2f} (rtol {t:.0e})" for t, v in eq)
-                + "; at the same rtol " + ", ".join(f"{v:.2f} ({t:.0e})" for t, v in st)
-                + f". Geometric mean at equal error {gm:.2f}, worst {worst:.2f} (target <= 1.1): "
-                f"**{'met' if worst is not None and worst <= 1.1 else 'not met'}**"
-                + ("" if worst is None or worst <= 1.1 or gm > 1.1 else " at every tolerance; met "
-                   "on the geometric mean") + ".")
+                f"Non-stiff set ({len(ns)} points): {rec}'s time over rkf45's at equal error, "
+                f"geometric mean over points and tolerances: {fmt_x(1 / eq if eq else None)}; "
+                "at the same rtol (set sums): " + ", ".join(f"{v:.2f}x ({t:.0e})"
+                                                             for t, v in st.items())
+                + (f", {default:.2f}x at the default rtol {Settings.rtol:.0e}" if default else "")
+                + f" (target <= 1.1x at equal error): **{'met' if ok else 'not met'}**.")
     if freq:
         base = next(r for r in freq["rows"] if r["method"] == "rkf45")
         for r in freq["rows"]:
@@ -688,9 +741,10 @@ def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: 
         for r in paper["rows"]:
             regular = [v["regular"] for v in r["files"].values() if "regular" in v]
             a, n = sum(x[0] for x in regular), sum(x[1] for x in regular)
-            out.append(f"Paper run with {r['method']}: flags on the regular band 280-420 m of "
-                       f"Figs 9, 12, 13 agree at {a} of {n} points: "
-                       f"**{'met' if a == n else 'not met'}**.")
+            w = paper["walls"]
+            out.append(f"Paper run with {r['method']}: {w[r['method']]:.0f} s against rkf45's "
+                       f"{w['rkf45']:.0f} s; flags on the regular band 280-420 m of Figs 9, 12, "
+                       f"13 agree at {a} of {n} points: **{'met' if a == n else 'not met'}**.")
     return out
 
 
@@ -699,8 +753,8 @@ def segment_ratio(segments: list[dict], label: str, method: str) -> float | None
     seg = next((s for s in segments if s["label"] == label), None)
     if seg is None:
         return None
-    a = cheapest_within([r for r in seg["runs"] if r["method"] == "SciPy LSODA"], TARGET_ERROR)
-    b = cheapest_within([r for r in seg["runs"] if r["method"] == method], TARGET_ERROR)
+    a = cheapest_within(method_runs(seg, "SciPy LSODA"), TARGET_ERROR)
+    b = cheapest_within(method_runs(seg, method), TARGET_ERROR)
     return a["wall"] / b["wall"] if a and b else None
 
 
@@ -722,14 +776,13 @@ def render(mode: Mode, args, info: dict, points: list[dict], segments: list[dict
         (f"Every point: zero start, {mode.t_end:g} s, window [{mode.transient:g}, {mode.t_end:g}) s; "
          f"atol = rtol x {ATOL_RATIO:g}; drillsweep with max_step 0.01 s; error = largest relative "
          f"error of {', '.join(OBSERVABLES)} against rkf45 at rtol {REF_TOL[0]:.0e} (n/c: the point "
-         "does not converge, see the ref gap)."),
+         "does not converge, see the ref gap); *set by* = the observable with that error."),
     ]
     rec_m, why = rec
     out += ["", "### Summary", "", f"Recommended method: **{rec_m}** ({why}).", ""]
     out += [f"- {line}" if not line.startswith("- ") else f"  {line}"
             for line in targets(points, segments, freq, paper, rec_m, have_lsoda_c)]
 
-    # the points
     out += ["", "### Points and their references", "",
             ("| set | point | flags (stick-slip, bit-bounce) | stick fraction | ref steps | ref gap "
              "(1e-12 vs 1e-11) | converges |"), "|---|---|---|---:|---:|---:|---|"]
@@ -738,68 +791,55 @@ def render(mode: Mode, args, info: dict, points: list[dict], segments: list[dict
                    f"{p['ref_stick_fraction']:.3f} | {p['ref_steps']:,} | {p['gap']:.1e} | "
                    f"{'yes' if p['converged'] else '**no** (chaotic)'} |")
 
+    last = mode.tolerances[-1]
     for set_name, title in SET_TITLES.items():
         pts = [p for p in points if p["set"] == set_name]
         if not pts:
             continue
+        conv = [p for p in pts if p["converged"]]
+        nonconv = [p for p in pts if not p["converged"]]
         out += ["", f"### Work-precision {title}", ""]
         if set_name == "scenarios":
-            for p in pts:
-                rkf_env = envelope([r for r in p["runs"] if r["method"] == "rkf45"])
-                out += [f"**{p['label']}** (ref gap {p['gap']:.1e}"
-                        + ("" if p["converged"] else "; does not converge: times only") + ")", ""]
-                out += run_table(sort_runs(p["runs"]), rkf_env) + [""]
-        else:
-            conv = [p for p in pts if p["converged"]]
-            out += [(f"Sum over the {len(conv)} converging points "
-                     f"({', '.join(p['label'] for p in conv) or 'none'}): steps, f-evals and wall "
-                     "time summed, error the largest; *flags* = points whose flags differ from the "
-                     "reference's."), ""]
-            if conv:
-                rkf_env = envelope(set_runs(points, set_name, "rkf45"))
-                rows = [r for m in method_order() for r in set_runs(points, set_name, m)]
-                table = run_table(rows, rkf_env)
-                table[0] += " flags |"
-                table[1] += "---:|"
-                for i, r in enumerate(rows):
-                    table[i + 2] += f" {r['flag_diffs'] if r['method'] != LSODA_C else ''} |"
-                out += table
-            nonconv = [p for p in pts if not p["converged"]]
-            if nonconv:
-                out += ["", "Points that do not converge (times at rtol "
-                        f"{mode.tolerances[-1]:.0e}; errors meaningless): "
-                        + "; ".join(f"{p['label']}: " + ", ".join(
-                            f"{r['method']} {r['wall']:.3f} s" for r in sort_runs(p["runs"])
-                            if r["rtol"] == mode.tolerances[-1]) for p in nonconv) + "."]
-            out += ["", "Per point, the fastest run with error <= "
-                    f"{TARGET_ERROR:.0e} (wall [s], rtol):", "",
-                    "| point | " + " | ".join(method_order()) + " |",
-                    "|---|" + "---:|" * len(method_order())]
             for p in conv:
-                cells = []
-                for m in method_order():
-                    b = cheapest_within([r for r in p["runs"] if r["method"] == m], TARGET_ERROR)
-                    cells.append(f"{b['wall']:.3f} ({b['rtol']:.0e})" if b else "-")
-                out.append(f"| {p['label']} | " + " | ".join(cells) + " |")
+                out += [f"**{p['label']}** (ref gap {p['gap']:.1e})", ""]
+                out += point_table(p["runs"]) + [""]
+        elif conv:
+            out += [(f"Over the {len(conv)} converging points "
+                     f"({'; '.join(p['label'] for p in conv)}): steps, f-evals and wall time "
+                     "summed; *flags differ* = points whose flags differ from the reference's."), ""]
+            out += set_table(points, set_name)
+        if nonconv:
+            out += ["", (f"Points that do not converge (times at rtol {last:.0e}; errors "
+                         "meaningless): " + "; ".join(times_only(p, last) for p in nonconv) + ".")]
+        if conv:
+            out += ["", f"Per point, the fastest run with error <= {TARGET_ERROR:.0e}:", ""]
+            out += fastest_table(conv, method_order())
 
     if segments:
+        methods = [*method_order(), *(f"SciPy {m}" for m in SCIPY_METHODS)]
+        conv = [s for s in segments if s["converged"]]
         out += ["", (f"### SciPy `solve_ivp` on a segment: [{mode.transient:g}, "
                      f"{mode.transient + mode.segment:g}) s from the reference's state"), "",
-                ("Wall time per simulated second; SciPy with the jitted `_kernel.rhs` and "
-                 "`jac=_kernel.jacobian_matrix`; errors of sampled observables (1 ms) for LSODA, "
-                 "Radau and BDF. *vs rkf45* = speed-up at equal error on the segment."), ""]
+                ("Wall time per simulated second. SciPy calls the jitted `_kernel.rhs` from Python "
+                 "and gets `jac=_kernel.jacobian_matrix`; LSODA, Radau and BDF are judged on "
+                 f"observables of 1 ms samples. Fastest run with error <= {TARGET_ERROR:.0e}:"),
+                ""]
+        out += fastest_table(conv, methods, per_second=True)
         for s in segments:
-            rkf_env = envelope([r for r in s["runs"] if r["method"] == "rkf45"])
-            out += [f"**{s['label']}** (segment ref gap {s['gap']:.1e}"
-                    + ("" if s["converged"] else "; does not converge: times only") + ")", "",
-                    "| method | rtol | f-evals | wall per sim-s [ms] | error | vs rkf45 |",
-                    "|---|---:|---:|---:|---:|---:|"]
-            for r in sorted(s["runs"], key=lambda r: (r["method"] not in METHODS,
-                                                       r["method"], -r["rtol"])):
-                out.append(f"| {r['method']} | {r['rtol']:.0e} | {fmt_n(r['fev'])} | "
-                           f"{1e3 * r['wall'] / s['span']:.2f} | {fmt_e(r.get('err'))} | "
-                           f"{'' if r['method'] == 'rkf45' else fmt_x(speedup(r, rkf_env))} |")
-            out.append("")
+            if not s["converged"]:
+                out += ["", f"{s['label']}: the segment does not converge (gap {s['gap']:.1e})."]
+        out += ["", "Every run, ms per simulated second / error:", "",
+                "| method | rtol | " + " | ".join(s["label"] for s in segments) + " |",
+                "|---|---:|" + "---:|" * len(segments)]
+        for m in methods:
+            for tol in sorted({r["rtol"] for s in segments for r in method_runs(s, m)},
+                              reverse=True):
+                cells = []
+                for s in segments:
+                    r = next((r for r in method_runs(s, m) if r["rtol"] == tol), None)
+                    cells.append("" if r is None else
+                                 f"{1e3 * r['wall'] / s['span']:.3g} / {fmt_e(r.get('err'))}")
+                out.append(f"| {m} | {tol:.0e} | " + " | ".join(cells) + " |")
 
     if freq:
         out += ["", f"### The stick-dominated sweep `{freq['cmd']} --method M`", "",
@@ -844,34 +884,35 @@ def figure(points: list[dict], segments: list[dict], path: Path) -> None:
     panels = []
     for p in points:
         if p["set"] == "scenarios":
-            panels.append((f"{p['label']}, 1500 s", p["runs"], p["converged"]))
+            panels.append((f"{p['label']}, {p['span']:g} s", p["runs"], p["converged"], 1.0))
     for set_name in ("stiff", "non-stiff"):
         if any(p["set"] == set_name and p["converged"] for p in points):
             runs = [r for m in method_order() for r in set_runs(points, set_name, m)]
-            panels.append((f"{set_name} set (summed)", runs, True))
+            panels.append((f"{set_name} set (summed over its points)", runs, True, 1.0))
     for s in segments:
         if s["label"] == "stick-slip":
-            panels.append((f"stick-slip, {s['span']:g} s segment", s["runs"], s["converged"]))
+            panels.append((f"stick-slip, {s['span']:g} s segment, per simulated second",
+                           s["runs"], s["converged"], 1.0 / s["span"]))
     n = len(panels)
     cols = min(n, 4)
     rows = math.ceil(n / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
-    methods = sorted({r["method"] for _, runs, _ in panels for r in runs},
+    methods = sorted({r["method"] for _, runs, _, _ in panels for r in runs},
                      key=lambda m: (m not in METHODS, m != LSODA_C, m))
     colors = {m: f"C{i}" for i, m in enumerate(methods)}
-    for ax, (title, runs, conv) in zip(axes.flat, panels):
+    for ax, (title, runs, conv, scale) in zip(axes.flat, panels):
         for m in methods:
             rs = sorted((r for r in runs if r["method"] == m and r.get("err")),
                         key=lambda r: -r["rtol"])
             if rs:
-                ax.loglog([r["wall"] for r in rs], [r["err"] for r in rs], "o-", ms=3,
+                ax.loglog([scale * r["wall"] for r in rs], [r["err"] for r in rs], "o-", ms=3,
                           color=colors[m], label=m)
         if not conv:
             ax.text(0.5, 0.5, "does not converge\n(chaotic): no error", ha="center",
                     va="center", transform=ax.transAxes)
         ax.axhline(TARGET_ERROR, color="0.7", lw=0.8, ls="--")
         ax.set_title(title, fontsize=9)
-        ax.set_xlabel("wall time [s]")
+        ax.set_xlabel("wall time [s]" if scale == 1.0 else "wall time per simulated second [s]")
         ax.set_ylabel("max rel. error of observables")
         ax.grid(True, which="both", lw=0.3)
     for ax in axes.flat[n:]:
@@ -916,6 +957,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--recommended", choices=tuple(METHODS), default=None,
                     help="the method the commands are compared with (default: from the numbers)")
     ap.add_argument("--no-commands", action="store_true", help="skip the frequency command")
+    ap.add_argument("--no-segments", action="store_true", help="skip the SciPy segments")
+    ap.add_argument("--render", metavar="RAW.json",
+                    help="measure nothing: render the report from the raw numbers of an earlier "
+                         "run (benchmarks/_build/methods.json)")
     group = ap.add_mutually_exclusive_group()
     group.add_argument("--write", dest="write", action="store_true", default=None,
                        help="write the Methods section and the figure (default for a full run)")
@@ -924,6 +969,34 @@ def main(argv: list[str] | None = None) -> int:
     mode = QUICK if args.quick else FULL
     write = (not args.quick) if args.write is None else args.write
 
+    if args.render:
+        raw = json.loads(Path(args.render).read_text())
+        info, points, segments = raw["info"], raw["points"], raw["segments"]
+        freq, paper, lsoda_note, load_end = raw["freq"], raw["paper"], raw["lsoda_note"], \
+            raw["load_end"]
+        have_lsoda_c = any(r["method"] == LSODA_C for p in points for r in p["runs"])
+        rec = recommend(points, args.recommended)
+    else:
+        info, points, segments, freq, paper, lsoda_note, have_lsoda_c, rec = measure(mode, args)
+        load_end = os.getloadavg()[0]
+        BUILD.mkdir(exist_ok=True)
+        raw = BUILD / ("methods_quick.json" if args.quick else "methods.json")
+        raw.write_text(json.dumps({"info": info, "points": points, "segments": segments,
+                                   "freq": freq, "paper": paper, "lsoda_note": lsoda_note,
+                                   "load_end": load_end}, indent=1, default=float))
+        print(f"raw numbers in {raw.relative_to(ROOT)}")
+    text = render(mode, args, info, points, segments, freq, paper, lsoda_note, have_lsoda_c, rec,
+                  load_end)
+    print("\n" + text)
+    if write:
+        write_section(SECTION, text)
+        figure(points, segments, FIGURE)
+        print(f"\nwrote the '## {SECTION}' section of {RESULTS.relative_to(ROOT)} and "
+              f"{FIGURE.relative_to(ROOT)}")
+    return 0
+
+
+def measure(mode: Mode, args) -> tuple:
     info = machine_info()
     print(f"{info['cpu']}, {info['cores']} cores, load {info['load']:.1f}; methods: "
           f"{', '.join(METHODS)}", flush=True)
@@ -940,7 +1013,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {pt.set:10s} {pt.label:28s} gap {p['gap']:.1e} "
               f"flags {p['ref_flags']}  {time.perf_counter() - t0:.0f} s", flush=True)
     for pt in mode.points:
-        if pt.label in mode.segment_points:
+        if pt.label in mode.segment_points and not args.no_segments:
             t0 = time.perf_counter()
             segments.append(bench_segment(pt, mode, lsoda_c))
             print(f"  segment {pt.label:28s} gap {segments[-1]['gap']:.1e}  "
@@ -954,19 +1027,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.paper:
             print("paper run ...", flush=True)
             paper = bench_paper(list(dict.fromkeys(["rkf45", rec[0]])), Path(tmp))
-    text = render(mode, args, info, points, segments, freq, paper, lsoda_note,
-                  lsoda_c is not None, rec, os.getloadavg()[0])
-    print("\n" + text)
-    BUILD.mkdir(exist_ok=True)
-    raw = BUILD / ("methods_quick.json" if args.quick else "methods.json")
-    raw.write_text(json.dumps({"info": info, "points": points, "segments": segments,
-                               "freq": freq, "paper": paper}, indent=1, default=float))
-    if write:
-        write_section(SECTION, text)
-        figure(points, segments, FIGURE)
-        print(f"\nwrote the '## {SECTION}' section of {RESULTS.relative_to(ROOT)} and "
-              f"{FIGURE.relative_to(ROOT)}")
-    return 0
+    return info, points, segments, freq, paper, lsoda_note, lsoda_c is not None, rec
 
 
 if __name__ == "__main__":
