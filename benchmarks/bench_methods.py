@@ -34,8 +34,8 @@ Tolerances: rtol 1e-4 ... 1e-8 with atol = rtol * 1e-2, the ratio of the package
 and BDF run without a largest step (their default).
 
 *speed-up vs rkf45 at equal error*: the time rkf45 needs for the same error (log-log interpolation
-on rkf45's lower envelope of time against error) over this run's time; blank where rkf45 never
-reached that error.
+on rkf45's lower envelope of time against error) over this run's time; ">= x" where rkf45 never got
+that accurate (the time of its most accurate run then stands in: a lower bound).
 
 Compiled LSODA is numbalsoda's (``pip install numbalsoda``; the C++ LSODA of Hindmarsh and
 Petzold behind a numba cfunc of the same ``_kernel.rhs``; it estimates the Jacobian by finite
@@ -297,6 +297,8 @@ def settings(mode: Mode, rtol: float, atol: float, method: str = "rkf45",
 def run_record(r, method: str, rtol: float) -> dict:
     return {"method": method, "rtol": rtol, "wall": r.wall_time, "steps": r.steps,
             "rejected": r.rejected_steps, "fev": r.rhs_evals, "status": r.status.name.lower(),
+            "rosenbrock_steps": getattr(r, "rosenbrock_steps", None),
+            "switches": getattr(r, "switches", None),
             "flags": [int(r.stick_slip), int(r.bit_bounce)], "obs": result_observables(r)}
 
 
@@ -537,18 +539,26 @@ def bench_paper(methods: list[str], tmp: Path) -> dict:
 
 # --- recommendation and targets ----------------------------------------------------------------------
 
+class Bound(float):
+    """A speed-up that is only a lower bound: rkf45 never got as accurate as the run, so the time
+    of rkf45's most accurate run stands in for the longer time it would need."""
+
+
 def speedup(run: dict, rkf_env: list) -> float | None:
-    """rkf45's time for this run's error over this run's time (None: no error, or rkf45 never
-    got that accurate)."""
-    if run.get("err") is None:
+    """rkf45's time for this run's error over this run's time (None without an error)."""
+    if run.get("err") is None or not rkf_env:
         return None
     t = time_at_error(rkf_env, run["err"])
-    return None if t is None else t / run["wall"]
+    return Bound(rkf_env[0][1] / run["wall"]) if t is None else t / run["wall"]
 
 
 def geomean(values) -> float | None:
+    """Geometric mean; a Bound if any value is one."""
     values = [v for v in values if v is not None and v > 0]
-    return math.exp(sum(map(math.log, values)) / len(values)) if values else None
+    if not values:
+        return None
+    g = math.exp(sum(map(math.log, values)) / len(values))
+    return Bound(g) if any(isinstance(v, Bound) for v in values) else g
 
 
 def method_runs(p: dict, method: str) -> list[dict]:
@@ -613,7 +623,7 @@ def fmt_e(v: float | None) -> str:
 
 
 def fmt_x(v: float | None) -> str:
-    return "" if v is None else f"{v:.2f}x"
+    return "" if v is None else f"{'>= ' if isinstance(v, Bound) else ''}{v:.2f}x"
 
 
 def fmt_n(v: int | None) -> str:
@@ -635,7 +645,10 @@ def point_table(runs: list[dict]) -> list[str]:
     out = ["| method | rtol | steps | f-evals | wall [s] | error | set by | speed-up vs rkf45 |",
            "|---|---:|---:|---:|---:|---:|---|---:|"]
     for r in sort_runs(runs):
-        out.append(f"| {r['method']} | {r['rtol']:.0e} | {fmt_n(r.get('steps'))} | "
+        steps = fmt_n(r.get("steps"))
+        if r["method"] == "auto" and r.get("rosenbrock_steps") is not None:
+            steps += f" ({r['rosenbrock_steps']:,} Rodas, {r['switches']:,} switches)"
+        out.append(f"| {r['method']} | {r['rtol']:.0e} | {steps} | "
                    f"{fmt_n(r.get('fev'))} | {r['wall']:.3f} | {fmt_e(r.get('err'))} | "
                    f"{r.get('worst') or ''} | "
                    f"{'' if r['method'] == 'rkf45' else fmt_x(speedup(r, rkf_env))} |")
@@ -698,6 +711,11 @@ def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: 
             vs_rkf = rkf["wall"] / b["wall"] if rkf else None
             if have_lsoda_c and lso:
                 vs_l, what = lso["wall"] / b["wall"], "compiled LSODA"
+            elif have_lsoda_c:
+                top = min(method_runs(ss, LSODA_C), key=lambda r: r["err"] or math.inf)
+                vs_l = Bound(top["wall"] / b["wall"])
+                what = (f"compiled LSODA (which never reached {TARGET_ERROR:.0e}: its most "
+                        f"accurate run, {top['err']:.1e} at rtol {top['rtol']:.0e})")
             else:
                 vs_l, what = segment_ratio(segments, "stick-slip", m), \
                     "SciPy LSODA per simulated second (numbalsoda missing)"
@@ -875,20 +893,21 @@ def pct(pair: tuple[int, int]) -> str:
 # --- the figure -------------------------------------------------------------------------------------
 
 def figure(points: list[dict], segments: list[dict], path: Path) -> None:
-    """Log error against log wall time: one panel per scenario, one per set (summed), and the
-    stick-slip segment with SciPy."""
+    """Log error against log wall time: one panel per converging scenario, one per set (summed
+    time, geometric mean of the points' errors), and the stick-slip segment with SciPy."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     panels = []
     for p in points:
-        if p["set"] == "scenarios":
+        if p["set"] == "scenarios" and p["converged"]:
             panels.append((f"{p['label']}, {p['span']:g} s", p["runs"], p["converged"], 1.0))
     for set_name in ("stiff", "non-stiff"):
         if any(p["set"] == set_name and p["converged"] for p in points):
-            runs = [r for m in method_order() for r in set_runs(points, set_name, m)]
-            panels.append((f"{set_name} set (summed over its points)", runs, True, 1.0))
+            runs = [{**r, "err": r["err_gm"]} for m in method_order()
+                    for r in set_runs(points, set_name, m)]
+            panels.append((f"{set_name} set: summed time, geo-mean error", runs, True, 1.0))
     for s in segments:
         if s["label"] == "stick-slip":
             panels.append((f"stick-slip, {s['span']:g} s segment, per simulated second",
@@ -959,8 +978,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-commands", action="store_true", help="skip the frequency command")
     ap.add_argument("--no-segments", action="store_true", help="skip the SciPy segments")
     ap.add_argument("--render", metavar="RAW.json",
-                    help="measure nothing: render the report from the raw numbers of an earlier "
-                         "run (benchmarks/_build/methods.json)")
+                    help="render the report from the raw numbers of an earlier run "
+                         "(benchmarks/_build/methods.json) instead of measuring; with --paper, "
+                         "measure only the paper run and add it to that file")
     group = ap.add_mutually_exclusive_group()
     group.add_argument("--write", dest="write", action="store_true", default=None,
                        help="write the Methods section and the figure (default for a full run)")
@@ -976,6 +996,11 @@ def main(argv: list[str] | None = None) -> int:
             raw["load_end"]
         have_lsoda_c = any(r["method"] == LSODA_C for p in points for r in p["runs"])
         rec = recommend(points, args.recommended)
+        if args.paper:                    # add the paper run to an earlier run's numbers
+            with tempfile.TemporaryDirectory() as tmp:
+                paper = bench_paper(list(dict.fromkeys(["rkf45", rec[0]])), Path(tmp))
+            raw["paper"] = paper
+            Path(args.render).write_text(json.dumps(raw, indent=1, default=float))
     else:
         info, points, segments, freq, paper, lsoda_note, have_lsoda_c, rec = measure(mode, args)
         load_end = os.getloadavg()[0]
