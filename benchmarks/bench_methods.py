@@ -57,8 +57,9 @@ stick-slips without bouncing, and rotary-speed points of Fig 15 below 60 RPM tha
 a zero start; (c) a non-stiff set: 5000 lbf (the length-sweep preset) at 280-420 m.
 
 Commands: the stick-dominated sweep ``python -m drillsweep frequency --wob 30000 --rpm 10:36:2
---direction up`` with each method (whole-command wall time, best of 2, and every point's flags
-compared with rkf45's), and with ``--paper`` the whole ``run sweeps/paper.toml`` (``run`` takes
+--direction up`` with each method, at the default tolerances and at rtol 1e-6 (whole-command wall
+time, best of 2, the points' own compute time, and every point's flags compared with rkf45's at
+the defaults), and with ``--paper`` the whole ``run sweeps/paper.toml`` (``run`` takes
 no ``--method``, so each method gets a copy of the specs with ``method = "..."`` added).
 """
 
@@ -435,7 +436,8 @@ def sweep_flags(path: Path) -> dict[str, dict[str, np.ndarray]]:
             coord = g.attrs["coordinate"]
             out[name] = {"coord_name": str(coord), "coord": g[coord][()],
                          "stick_slip": g["stick_slip"][()], "bit_bounce": g["bit_bounce"][()],
-                         "ok": (g["done"][()] == 1) & (g["status"][()] == 0)}
+                         "ok": (g["done"][()] == 1) & (g["status"][()] == 0),
+                         "wall_time": g["wall_time"][()]}
     return out
 
 
@@ -463,25 +465,34 @@ def run_command(args: list[str], cwd: str) -> float:
     return wall
 
 
+#: The frequency command's variants: the defaults (rtol 1e-8, atol 1e-10) and a looser tolerance
+#: at which, on the stick-slip scenario, every method's observable error is still <= 1e-5.
+FREQ_TOLERANCES = ((), ("--rtol", "1e-6", "--atol", "1e-8"))
+
+
 def bench_frequency_command(mode: Mode, tmp: Path) -> dict:
-    """The whole frequency command per method (best of cmd_rounds, interleaved); flags vs rkf45."""
-    walls: dict[str, float] = {}
-    files: dict[str, Path] = {}
+    """The whole frequency command per method and tolerance (best of cmd_rounds, interleaved);
+    the points' own compute time from the file; flags against rkf45's at the default tolerance."""
+    walls: dict[tuple, float] = {}
+    files: dict[tuple, Path] = {}
     for _ in range(mode.cmd_rounds):
-        for m in METHODS:
-            out = tmp / f"F_{m}.h5"
-            w = run_command([*mode.freq_cmd, "--method", m, "--out", str(out), "--overwrite"],
-                            str(tmp))
-            walls[m] = min(walls.get(m, math.inf), w)
-            files[m] = out
-    flags = {m: sweep_flags(f) for m, f in files.items()}
-    base = flags["rkf45"]
+        for tol in FREQ_TOLERANCES:
+            for m in METHODS:
+                out = tmp / f"F_{m}_{len(tol)}.h5"
+                w = run_command([*mode.freq_cmd, *tol, "--method", m, "--out", str(out),
+                                 "--overwrite"], str(tmp))
+                walls[m, tol] = min(walls.get((m, tol), math.inf), w)
+                files[m, tol] = out
+    flags = {key: sweep_flags(f) for key, f in files.items()}
+    base = flags["rkf45", ()]
     line = next(iter(base.values()))
     rows = []
-    for m in METHODS:
-        agree, total = compare_flags(base, flags[m])
-        line_m = next(iter(flags[m].values()))
-        rows.append({"method": m, "wall": walls[m], "agree": agree, "total": total,
+    for (m, tol), fl in flags.items():
+        agree, total = compare_flags(base, fl)
+        line_m = next(iter(fl.values()))
+        rows.append({"method": m, "options": " ".join(tol), "wall": walls[m, tol],
+                     "compute": float(sum(ln["wall_time"].sum() for ln in fl.values())),
+                     "agree": agree, "total": total,
                      "stick_slip": line_m["stick_slip"].tolist(),
                      "bit_bounce": line_m["bit_bounce"].tolist()})
     rpm = (line["coord"] / RAD_S_PER_RPM).round(3).tolist()
@@ -746,15 +757,17 @@ def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: 
                 + (f", {default:.2f}x at the default rtol {Settings.rtol:.0e}" if default else "")
                 + f" (target <= 1.1x at equal error): **{'met' if ok else 'not met'}**.")
     if freq:
-        base = next(r for r in freq["rows"] if r["method"] == "rkf45")
+        base = next(r for r in freq["rows"] if r["method"] == "rkf45" and not r.get("options"))
         for r in freq["rows"]:
-            if r["method"] == "rkf45":
+            if r["method"] == "rkf45" and not r.get("options"):
                 continue
             ratio = base["wall"] / r["wall"]
             same = r["agree"] == r["total"]
-            out.append(f"Frequency command with {r['method']}: {ratio:.2f}x faster than rkf45 "
-                       f"(target >= 2.5x), flags equal at {r['agree']} of {r['total']} points: "
-                       f"**{'met' if ratio >= 2.5 and same else 'not met'}**.")
+            opts = f" {r['options']}" if r.get("options") else ""
+            out.append(f"Frequency command with `--method {r['method']}{opts}`: {ratio:.2f}x "
+                       f"faster than rkf45 at the defaults (target >= 2.5x; points alone "
+                       f"{base['compute'] / r['compute']:.2f}x), flags equal at {r['agree']} of "
+                       f"{r['total']} points: **{'met' if ratio >= 2.5 and same else 'not met'}**.")
     if paper:
         for r in paper["rows"]:
             regular = [v["regular"] for v in r["files"].values() if "regular" in v]
@@ -861,14 +874,18 @@ def render(mode: Mode, args, info: dict, points: list[dict], segments: list[dict
 
     if freq:
         out += ["", f"### The stick-dominated sweep `{freq['cmd']} --method M`", "",
-                (f"Whole-command wall time (start-up and file writing included), best of "
-                 f"{mode.cmd_rounds}; flags of each point against rkf45's. Speeds "
-                 f"{freq['rpm'][0]:g}-{freq['rpm'][-1]:g} RPM, followed."), "",
-                "| method | wall [s] | speed-up | flags equal to rkf45's | stick-slip flags | "
-                "bit-bounce flags |", "|---|---:|---:|---:|---|---|"]
-        base = next(r for r in freq["rows"] if r["method"] == "rkf45")["wall"]
+                (f"Whole-command wall time (start-up, cache load and file writing included), best "
+                 f"of {mode.cmd_rounds}; *points* = the sum of the points' own wall times from the "
+                 "file; flags of each point against rkf45's at the defaults (rtol 1e-8, atol "
+                 f"1e-10). Speeds {freq['rpm'][0]:g}-{freq['rpm'][-1]:g} RPM, followed."), "",
+                "| method | options | wall [s] | speed-up | points [s] | speed-up | flags equal to "
+                "rkf45's | stick-slip flags | bit-bounce flags |",
+                "|---|---|---:|---:|---:|---:|---:|---|---|"]
+        base = next(r for r in freq["rows"] if r["method"] == "rkf45" and not r.get("options"))
         for r in freq["rows"]:
-            out.append(f"| {r['method']} | {r['wall']:.1f} | {base / r['wall']:.2f}x | "
+            out.append(f"| {r['method']} | {r.get('options') or 'defaults'} | {r['wall']:.1f} | "
+                       f"{base['wall'] / r['wall']:.2f}x | {r.get('compute', math.nan):.2f} | "
+                       f"{base.get('compute', math.nan) / r.get('compute', math.nan):.2f}x | "
                        f"{r['agree']} of {r['total']} | {''.join(map(str, r['stick_slip']))} | "
                        f"{''.join(map(str, r['bit_bounce']))} |")
     if paper:
@@ -898,6 +915,7 @@ def figure(points: list[dict], segments: list[dict], path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import NullFormatter
 
     panels = []
     for p in points:
@@ -913,11 +931,12 @@ def figure(points: list[dict], segments: list[dict], path: Path) -> None:
             panels.append((f"stick-slip, {s['span']:g} s segment, per simulated second",
                            s["runs"], s["converged"], 1.0 / s["span"]))
     n = len(panels)
-    cols = min(n, 4)
+    cols = min(n, 3)
     rows = math.ceil(n / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows), squeeze=False)
+    order = {m: i for i, m in enumerate(method_order())}
     methods = sorted({r["method"] for _, runs, _, _ in panels for r in runs},
-                     key=lambda m: (m not in METHODS, m != LSODA_C, m))
+                     key=lambda m: (order.get(m, len(order)), m))
     colors = {m: f"C{i}" for i, m in enumerate(methods)}
     for ax, (title, runs, conv, scale) in zip(axes.flat, panels):
         for m in methods:
@@ -934,6 +953,7 @@ def figure(points: list[dict], segments: list[dict], path: Path) -> None:
         ax.set_xlabel("wall time [s]" if scale == 1.0 else "wall time per simulated second [s]")
         ax.set_ylabel("max rel. error of observables")
         ax.grid(True, which="both", lw=0.3)
+        ax.xaxis.set_minor_formatter(NullFormatter())
     for ax in axes.flat[n:]:
         ax.axis("off")
     handles = [plt.Line2D([], [], color=colors[m], marker="o", ms=3, label=m) for m in methods]
@@ -977,6 +997,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="the method the commands are compared with (default: from the numbers)")
     ap.add_argument("--no-commands", action="store_true", help="skip the frequency command")
     ap.add_argument("--no-segments", action="store_true", help="skip the SciPy segments")
+    ap.add_argument("--commands", action="store_true",
+                    help="with --render: measure the frequency command again")
     ap.add_argument("--render", metavar="RAW.json",
                     help="render the report from the raw numbers of an earlier run "
                          "(benchmarks/_build/methods.json) instead of measuring; with --paper, "
@@ -996,10 +1018,16 @@ def main(argv: list[str] | None = None) -> int:
             raw["load_end"]
         have_lsoda_c = any(r["method"] == LSODA_C for p in points for r in p["runs"])
         rec = recommend(points, args.recommended)
-        if args.paper:                    # add the paper run to an earlier run's numbers
+        if args.commands or args.paper:   # add command timings to an earlier run's numbers
             with tempfile.TemporaryDirectory() as tmp:
-                paper = bench_paper(list(dict.fromkeys(["rkf45", rec[0]])), Path(tmp))
-            raw["paper"] = paper
+                if args.commands:
+                    print("frequency command ...", flush=True)
+                    freq = raw["freq"] = bench_frequency_command(mode, Path(tmp))
+                if args.paper:
+                    print("paper run ...", flush=True)
+                    paper = raw["paper"] = bench_paper(list(dict.fromkeys(["rkf45", rec[0]])),
+                                                       Path(tmp))
+            raw["load_end"] = load_end = os.getloadavg()[0]
             Path(args.render).write_text(json.dumps(raw, indent=1, default=float))
     else:
         info, points, segments, freq, paper, lsoda_note, have_lsoda_c, rec = measure(mode, args)
