@@ -535,6 +535,8 @@ def bench_paper(methods: list[str], tmp: Path) -> dict:
                 a, b = sweep_flags(f), sweep_flags(dirs[m] / f.name)
             except KeyError:
                 continue                       # not a sweep file (a trajectory)
+            if not a:
+                continue                       # no sweep lines (a trajectory or attractor file)
             if f.name in BANDED_FILES:
                 def band(lo, hi):
                     return lambda c: (c >= lo - 1e-9) & (c <= hi + 1e-9)
@@ -770,12 +772,17 @@ def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: 
                        f"{r['total']} points: **{'met' if ratio >= 2.5 and same else 'not met'}**.")
     if paper:
         for r in paper["rows"]:
-            regular = [v["regular"] for v in r["files"].values() if "regular" in v]
-            a, n = sum(x[0] for x in regular), sum(x[1] for x in regular)
+            def total(key):
+                pairs = [v[key] for v in r["files"].values() if key in v]
+                return sum(x[0] for x in pairs), sum(x[1] for x in pairs)
+            a, n = total("regular")
             w = paper["walls"]
             out.append(f"Paper run with {r['method']}: {w[r['method']]:.0f} s against rkf45's "
-                       f"{w['rkf45']:.0f} s; flags on the regular band 280-420 m of Figs 9, 12, "
-                       f"13 agree at {a} of {n} points: **{'met' if a == n else 'not met'}**.")
+                       f"{w['rkf45']:.0f} s ({w['rkf45'] / w[r['method']]:.2f}x); flags on the "
+                       f"regular band 280-420 m of Figs 9, 12, 13 agree at {a} of {n} points: "
+                       f"**{'met' if a == n else 'not met'}**; on the resonance band 740-820 m "
+                       f"{pct(total('resonance'))}, elsewhere (all sweep files) "
+                       f"{pct(total('elsewhere'))}.")
     return out
 
 
@@ -792,11 +799,18 @@ def segment_ratio(segments: list[dict], label: str, method: str) -> float | None
 def render(mode: Mode, args, info: dict, points: list[dict], segments: list[dict],
            freq: dict | None, paper: dict | None, lsoda_note: str, have_lsoda_c: bool,
            rec: tuple[str, str], load_end: float) -> str:
-    flags = (" --quick" if args.quick else "") + (" --paper" if args.paper else "")
+    later = info.get("commands")
+    flags = (" --quick" if args.quick else "") + \
+        (" --paper" if args.paper and not later else "")
     out = [
         (f"Measured {info['date']} with `python benchmarks/bench_methods.py{flags}` at commit "
-         f"{info['commit']}{' (with uncommitted changes)' if info['dirty'] else ''}. "
-         f"Methods of `simulate.METHODS`: {', '.join(METHODS)}; compiled LSODA: {lsoda_note}."),
+         f"{info['commit']}{' (with uncommitted changes)' if info['dirty'] else ''}"
+         + (f"; {later['what']} {later['date']} at commit {later['commit']} (load "
+            f"{later['load']:.1f} at start, {later['load_end']:.1f} at end), added with `--render "
+            "RAW.json" + (" --commands" if "frequency" in later["what"] else "")
+            + (" --paper" if "paper" in later["what"] else "") + "`" if later else "")
+         + f". Methods of `simulate.METHODS`: {', '.join(METHODS)}; compiled LSODA: "
+         f"{lsoda_note}."),
         "",
         (f"Machine: {info['cpu']}, {info['cores']} cores; Python {info['python']}, numba "
          f"{info['numba']}, numpy {info['numpy']}, SciPy {info['scipy']}. Load average "
@@ -897,6 +911,8 @@ def render(mode: Mode, args, info: dict, points: list[dict], segments: list[dict
                     "flags, restarted and followed lines):", "",
                     "| file | 280-420 m | 740-820 m | elsewhere |", "|---|---:|---:|---:|"]
             for name, v in r["files"].items():
+                if all(pair[1] == 0 for pair in v.values()):
+                    continue                   # no sweep points (a trajectory file)
                 cells = [pct(v[k]) if k in v else "" for k in ("regular", "resonance", "elsewhere")]
                 out.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(out)
@@ -1028,7 +1044,12 @@ def main(argv: list[str] | None = None) -> int:
                     paper = raw["paper"] = bench_paper(list(dict.fromkeys(["rkf45", rec[0]])),
                                                        Path(tmp))
             raw["load_end"] = load_end = os.getloadavg()[0]
+            raw["commands_info"] = {**machine_info(), "load_end": load_end,
+                                    "what": " and ".join(w for w, on in (
+                                        ("the frequency command", args.commands),
+                                        ("the paper run", args.paper)) if on)}
             Path(args.render).write_text(json.dumps(raw, indent=1, default=float))
+        info = {**info, "commands": raw.get("commands_info")}
     else:
         info, points, segments, freq, paper, lsoda_note, have_lsoda_c, rec = measure(mode, args)
         load_end = os.getloadavg()[0]
