@@ -733,8 +733,8 @@ def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: 
                 vs_l, what = segment_ratio(segments, "stick-slip", m), \
                     "SciPy LSODA per simulated second (numbalsoda missing)"
             ok = (vs_l is not None and vs_l >= 2.0) and (vs_rkf is not None and vs_rkf >= 6.0)
-            out.append(f"- {m}: {fmt_x(vs_l) or 'n/a'} faster than {what} (target >= 2x), "
-                       f"{fmt_x(vs_rkf) or 'n/a'} faster than rkf45 (target >= 6x): "
+            out.append(f"- {m}: speed-up {fmt_x(vs_l) or 'n/a'} over {what} (target >= 2x), "
+                       f"{fmt_x(vs_rkf) or 'n/a'} over rkf45 (target >= 6x): "
                        f"**{'met' if ok else 'not met'}**.")
         if not stiff_methods:
             out.append("- rkf45 is the only method; compiled LSODA is "
@@ -766,8 +766,8 @@ def targets(points: list[dict], segments: list[dict], freq: dict | None, paper: 
             ratio = base["wall"] / r["wall"]
             same = r["agree"] == r["total"]
             opts = f" {r['options']}" if r.get("options") else ""
-            out.append(f"Frequency command with `--method {r['method']}{opts}`: {ratio:.2f}x "
-                       f"faster than rkf45 at the defaults (target >= 2.5x; points alone "
+            out.append(f"Frequency command with `--method {r['method']}{opts}`: speed-up over "
+                       f"rkf45 at the defaults {ratio:.2f}x (target >= 2.5x; points alone "
                        f"{base['compute'] / r['compute']:.2f}x), flags equal at {r['agree']} of "
                        f"{r['total']} points: **{'met' if ratio >= 2.5 and same else 'not met'}**.")
     if paper:
@@ -931,7 +931,7 @@ def figure(points: list[dict], segments: list[dict], path: Path) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import NullFormatter
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     panels = []
     for p in points:
@@ -969,6 +969,10 @@ def figure(points: list[dict], segments: list[dict], path: Path) -> None:
         ax.set_xlabel("wall time [s]" if scale == 1.0 else "wall time per simulated second [s]")
         ax.set_ylabel("max rel. error of observables")
         ax.grid(True, which="both", lw=0.3)
+        lo, hi = ax.get_xlim()
+        if hi / lo < 100.0:                    # within two decades: label 1, 2, 5 of each
+            ax.xaxis.set_major_locator(LogLocator(base=10.0, subs=(1.0, 2.0, 5.0)))
+            ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
         ax.xaxis.set_minor_formatter(NullFormatter())
     for ax in axes.flat[n:]:
         ax.axis("off")
