@@ -43,8 +43,8 @@ def _add_run_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress bar; one summary line")
     p.add_argument("--backend", choices=("threads", "local", "dask"), default="local",
                    help="where points run: threads of this process (threads), worker processes "
-                        "on this machine (local, the default) or a dask.distributed cluster "
-                        "(dask; needs pip install 'drillsweep[dask]')")
+                        "on this machine through joblib's loky (local, the default) or a "
+                        "dask.distributed cluster (dask; needs pip install 'drillsweep[dask]')")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="dask scheduler address (default $DRILLSWEEP_SCHEDULER; without either, "
                         "a LocalCluster of --jobs workers)")

@@ -394,10 +394,11 @@ def run_sweep(spec: SweepSpec, writer, backend=None, quiet: bool = False,
     """Compute every point of ``spec`` not yet done in ``writer`` (a :class:`store.SweepFile`).
 
     ``backend``: where points run (one worker in this process by default;
-    :class:`ThreadBackend`, :class:`LocalBackend` or :class:`drillsweep.cluster.DaskBackend`). ``shard = (I, N)`` computes the I-th of N shares:
-    followed chains whole (chain c goes to share c mod N), restarted points spread evenly (the j-th
-    restarted point to share j mod N). The writer is told about each finished point at once; on
-    SIGTERM/SIGINT the loop stops and what was written stays (continue with --resume).
+    :class:`ThreadBackend`, :class:`LocalBackend` or :class:`drillsweep.cluster.DaskBackend`).
+    ``shard = (I, N)`` computes the I-th of N shares: followed chains whole (chain c goes to share
+    c mod N), restarted points spread evenly (the j-th restarted point to share j mod N). The
+    writer is told about each finished point at once; on SIGTERM/SIGINT the loop stops and what
+    was written stays (continue with --resume; see :class:`ThreadBackend` for the points running).
     """
     from .simulate import warm_up
 
