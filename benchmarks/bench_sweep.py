@@ -189,10 +189,17 @@ def main() -> None:
             rows.append(f"| `run sweeps/paper.toml --dry-run`: estimate for everything | "
                         f"{m_total.group(2)} min ({m_total.group(1)} points) | |")
     table = "| measurement | result | note |\n|---|---|---|\n" + "\n".join(rows)
+    load_end = load()
+    busy_note = ""
+    if max(float(load_start), float(load_end)) > 1.5:
+        busy_note = (" **The machine was busy**: with other sessions running, Linux's autogroup "
+                     "scheduling gives each session an equal share of the cores however many "
+                     "threads or processes it runs, so the wall times and speed-ups measure the "
+                     "neighbours, not the backends; the memory rows are unaffected.")
     text = (f"Machine: {machine()}.\nCommand: `python benchmarks/bench_sweep.py"
             f"{' --quick' if opts.quick else ''}`. Wall times are of the whole command line "
             "(start-up, cache load, file writing included). Load average (1 min) "
-            f"{load_start} at start, {load()} at end.\n\n" + table)
+            f"{load_start} at start, {load_end} at end.{busy_note}\n\n" + table)
     write_section("Sweep", text)
     print(text)
 
