@@ -121,8 +121,10 @@ def run_kernel(kmod, p: np.ndarray, st: Settings) -> dict:
     peaks_x = np.full(st.max_peaks, np.nan)
     peaks_pd = np.full(st.max_peaks, np.nan)
     y_final = np.empty(4)
-    # no section or tangent (a baseline kernel from before them takes no such arguments)
+    # no section, tangent or settle (a baseline kernel from before them takes no such arguments)
     off = (np.empty((0, kmod.N_SEC)), np.empty(0), np.empty(0)) if hasattr(kmod, "N_SEC") else ()
+    if hasattr(kmod, "N_SETTLE"):
+        off += (np.zeros(kmod.N_SETTLE), np.empty((0, kmod.N_SEC)))
     start = time.perf_counter()
     status = kmod.integrate(kmod.METHOD_RKF45, p, np.zeros(4), float(st.t_end), float(st.transient),
                             float(st.rtol), float(st.atol), float(st.max_step), 0.0, st.max_steps,
@@ -131,6 +133,13 @@ def run_kernel(kmod, p: np.ndarray, st: Settings) -> dict:
     wall = time.perf_counter() - start
     return {"status": status, "wall": wall, "accepted": int(obs[K.O_N_ACCEPTED]),
             "rejected": int(obs[K.O_N_REJECTED]), "y_final": y_final, "obs": obs}
+
+
+def same_obs(old: np.ndarray, new: np.ndarray) -> bool:
+    """The observers two kernels share are bit-identical (a kernel appends its new observers at
+    the end of obs, so an older one's are a prefix)."""
+    n = min(old.shape[0], new.shape[0])
+    return bool(np.array_equal(old[:n], new[:n], equal_nan=True))
 
 
 def load_baseline(rev: str, tmp: Path) -> tuple[object, Path]:
@@ -303,7 +312,7 @@ def agreement(rows: list[dict], label: str, observers: bool) -> str:
         c, nb = row[label], row["numba"]
         same = (c["accepted"] == nb["accepted"] and c["rejected"] == nb["rejected"]
                 and np.array_equal(c["y_final"], nb["y_final"])
-                and (not observers or np.array_equal(c["obs"], nb["obs"], equal_nan=True)))
+                and (not observers or same_obs(c["obs"], nb["obs"])))
         (identical if same else differ).append((row["name"], c, nb))
     if not differ:
         return ("bit-identical: steps, final state and observers" if observers
@@ -495,7 +504,7 @@ def render(mode: Mode, args: argparse.Namespace, info: dict, rows: list[dict], s
             b = row["baseline"]
             same = (b["accepted"] == r["accepted"] and b["rejected"] == r["rejected"]
                     and np.array_equal(b["y_final"], r["y_final"])
-                    and np.array_equal(b["obs"], r["obs"], equal_nan=True))
+                    and same_obs(b["obs"], r["obs"]))
             cells += [f"{ns(b):.0f}", f"{b['wall'] / r['wall']:.2f}x" + ("" if same else " (DIFFERS)")]
         out.append("| " + " | ".join(cells) + " |")
     wall = sum(r["numba"]["wall"] for r in rows)
@@ -508,12 +517,12 @@ def render(mode: Mode, args: argparse.Namespace, info: dict, rows: list[dict], s
         cells += [f"{total_ns(rows, 'baseline'):.0f}", f"**{bwall / wall:.2f}x**"]
     out.append("| " + " | ".join(cells) + " |")
     if base:
-        same_all = all(np.array_equal(r["baseline"]["obs"], r["numba"]["obs"], equal_nan=True)
+        same_all = all(same_obs(r["baseline"]["obs"], r["numba"]["obs"])
                        and np.array_equal(r["baseline"]["y_final"], r["numba"]["y_final"])
                        for r in rows)
         out += ["", f"Baseline: `drillsweep/_kernel.py` of {base}, loaded beside the current kernel "
                     "and run on the same inputs in the same rounds. Its results (step counts, final "
-                    "state, all observers) are "
+                    "state, all the observers it has) are "
                     + ("bit-identical to the current kernel's in every scenario."
                        if same_all else "NOT identical to the current kernel's (see DIFFERS).")]
 
