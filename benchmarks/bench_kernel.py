@@ -338,17 +338,23 @@ def agreement(rows: list[dict], label: str, observers: bool) -> str:
 # --- start-up --------------------------------------------------------------------------------------
 
 #: Run with an empty NUMBA_CACHE_DIR: import, compile (warm_up), count refcount call sites.
-#: argv[1], if given, is a kernel file to use instead of drillsweep/_kernel.py (the baseline).
+#: argv[1], if given, is a kernel file to use instead of drillsweep/_kernel.py (the baseline); it is
+#: compiled through run_kernel, which passes only the arguments that kernel takes.
 COLD_CHILD = r"""
 import importlib, importlib.util, json, re, sys, time
 t0 = time.perf_counter()
 S = importlib.import_module("drillsweep.simulate")
+warm = S.warm_up
 if len(sys.argv) > 1:
     spec = importlib.util.spec_from_file_location("kernel_baseline", sys.argv[1])
     S.K = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(S.K)
+    # an older kernel may take fewer arguments than simulate passes: call it as run_kernel does
+    sys.path.insert(0, "benchmarks")
+    import bench_kernel as B
+    warm = lambda: B.run_kernel(S.K, *B.setup("normal", 0.01, 0.0))
 t1 = time.perf_counter()
-S.warm_up()
+warm()
 t2 = time.perf_counter()
 sites = {}
 ir = S.K.integrate.inspect_llvm(S.K.integrate.signatures[0])
