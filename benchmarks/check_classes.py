@@ -14,7 +14,9 @@ A script, not a test. For each point it computes, independently of drillsweep's 
   one-sided where a central pair would straddle a region boundary g = +-eta, so that, like the
   kernel's Jacobian, it differentiates the piece that holds the state: a difference across the
   printed Eq. 15 torque jump would be of order jump / step and stall the step control),
-  renormalised every 0.5 s in that norm; stderr from 10 equal blocks of the window, as the kernel;
+  renormalised every 0.5 s in that norm (DOP853 holds the tangent to rtol 1e-7: the difference
+  quotient's round-off noise, ~1e-8, would otherwise set the step); stderr from 10 equal blocks
+  of the window, as the kernel;
 * the two-trajectory estimate :func:`drillsweep.lyapunov.two_trajectory` (the kernel's stepper,
   no Jacobian; d0 = 1e-6, rtol 1e-10),
 
@@ -30,7 +32,8 @@ sin(n_b phi) and phi - phi_mr).
 Each point's numbers are cached in benchmarks/_build/classes/NAME.json, so points can run in
 separate processes (``--point stick-slip`` takes the longest: DOP853 is stability-bound while
 the bit sticks); ``--render`` writes the ``## Classes`` section of benchmarks/RESULTS.md from the
-cache. ``--d0-study`` adds the two-trajectory estimate's dependence on d0 at rtol 1e-10 and 1e-12.
+cache (NAME.pre.json keeps the state at the window's start, so a rerun skips the slow part).
+``--d0-study`` adds the two-trajectory estimate's dependence on d0 at rtol 1e-10 and 1e-12.
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ SECTION = "Classes"
 RTOL, ATOL = 1e-10, 1e-13     # DOP853
 MAX_STEP = 0.01               # [s], as the kernel's default
 FD_STEP = 1e-8                # finite-difference step, in the scaled norm
+TANGENT_TOL = 1e-7            # DOP853's rtol (and atol, in the scaled norm) on the tangent
 DT = 0.5                      # [s] renormalisation interval
 N_BLOCKS = 10
 TWO_PI = 2.0 * math.pi
@@ -117,7 +121,11 @@ def pre_window(c, t_from, label):
 def window(c, y, phi_mr0, t_from, t_end, scales):
     """DOP853 on the state and its tangent over [t_from, t_end): sections and log growths."""
     sc = np.asarray(scales)
-    atol = np.concatenate([np.full(4, ATOL), 1e-10 * sc])
+    # the finite-difference tangent carries round-off noise of ~ eps / FD_STEP ~ 1e-8 of |J v|
+    # at every evaluation; a tangent tolerance at that level would make the step control chase
+    # the noise (steps of ~1e-4 s), so the tangent is held to TANGENT_TOL, the state to RTOL
+    rtol = np.concatenate([np.full(4, RTOL), np.full(4, TANGENT_TOL)])
+    atol = np.concatenate([np.full(4, ATOL), TANGENT_TOL * sc])
     n_b = c.n_b
 
     def rhs8(t, z, m):
@@ -153,7 +161,7 @@ def window(c, y, phi_mr0, t_from, t_end, scales):
     for k in range(n):
         t0 = t_from + k * DT
         sol = solve_ivp(rhs8, (t0, t0 + DT), np.concatenate([y, delta]), method="DOP853",
-                        rtol=RTOL, atol=atol, max_step=MAX_STEP, events=lobe, args=(phi_mr0,))
+                        rtol=rtol, atol=atol, max_step=MAX_STEP, events=lobe, args=(phi_mr0,))
         if sol.status != 0:
             raise SystemExit(f"DOP853 failed in the window at t = {sol.t[-1]:.6g} s: {sol.message}")
         nfev += sol.nfev
@@ -197,8 +205,18 @@ def run_point(name):
     out["two_trajectory"] = {"value": two.value, "stderr": two.stderr, "d0": two.d0}
     print(f"{name}: DOP853 to {t_from:g} s ...", flush=True)
     start = time.perf_counter()
-    y, phi_mr0, steps_pre = pre_window(c, t_from, name)
-    t_pre = time.perf_counter() - start
+    pre = CACHE / f"{name}.pre.json"
+    if pre.exists():                    # the state at t_from of an earlier run (slow to redo)
+        saved = json.loads(pre.read_text())
+        y, phi_mr0, steps_pre, t_pre = (np.array(saved["y"]), saved["phi_mr0"],
+                                        saved["steps"], saved["wall"])
+    else:
+        y, phi_mr0, steps_pre = pre_window(c, t_from, name)
+        t_pre = time.perf_counter() - start
+        CACHE.mkdir(parents=True, exist_ok=True)
+        pre.write_text(json.dumps({"y": y.tolist(), "phi_mr0": phi_mr0, "steps": steps_pre,
+                                   "wall": t_pre}))
+    start = time.perf_counter() - t_pre
     print(f"{name}: DOP853 window with the tangent ...", flush=True)
     sec, rates, steps_win = window(c, y, phi_mr0, t_from, t_end, scales)
     lam, err = float(rates.mean()), _stderr(rates)
@@ -293,6 +311,10 @@ def render():
                      f"{d['wall']:.0f} s in all); halves: kernel {' / '.join(p['kernel']['halves'])}, "
                      f"DOP853 {' / '.join(d['halves'])}; kernel settled: {p['kernel']['settled']}"
                      f"{extra}.")
+    lines += ["", "On a chaotic point the kernel's and DOP853's trajectories separated long before "
+              "the window (an error of 1e-10 grows by e^(0.3-0.8 t)), so their section points differ "
+              "and only the statistics (class, exponent within its error) can agree; on the "
+              "periodic point they coincide to the integration error."]
     f = CACHE / "d0_study.json"
     if f.exists():
         st = json.loads(f.read_text()).values()
