@@ -8,8 +8,10 @@ benchmarks/RESULTS.md (other sections are kept).
 (a) ``simulate(preset, classify=True)`` against the same call without it on the six presets over
     1500 s with [1400, 1500) s analysed; best of ``--rounds`` (5) interleaved rounds. *kernel*: the
     kernel call alone (``Result.wall_time``); *call*: the whole ``simulate`` call, including the
-    classification in Python (``Result.attractor``, read once). Target: at most 30 % extra.
-(b) What runs that do not ask pay: ns per accepted step of the current kernel, called without
+    classification in Python (``Result.attractor``, read once); *CPU*: the thread's CPU time of the
+    call. Target: at most 30 % extra.
+(b) What runs that do not ask pay: ns per accepted step (wall, and the thread's CPU time, which
+    a busy machine disturbs less) of the current kernel, called without
     section, tangent or settle (as ``simulate`` calls it by default), against the kernel of
     ``--baseline`` (87263fd: before the section and tangent were added), loaded beside it with
     ``bench_kernel.load_baseline`` and timed in the same interleaved rounds on the same inputs;
@@ -64,13 +66,14 @@ def bench_classify(rounds: int) -> list[dict]:
         best = {}
         for _ in range(rounds):
             for key, classify in (("plain", False), ("classify", True)):
-                start = time.perf_counter()
+                start, cpu0 = time.perf_counter(), time.thread_time()
                 r = simulate(name, t_end=T_END, transient=TRANSIENT, classify=classify)
                 kind = r.attractor.kind if classify else ""
-                call = time.perf_counter() - start
-                b = best.setdefault(key, {"kernel": math.inf, "call": math.inf})
+                call, cpu = time.perf_counter() - start, time.thread_time() - cpu0
+                b = best.setdefault(key, {"kernel": math.inf, "call": math.inf, "cpu": math.inf})
                 b["kernel"] = min(b["kernel"], r.wall_time)
                 b["call"] = min(b["call"], call)
+                b["cpu"] = min(b["cpu"], cpu)
                 b["steps"], b["kind"] = r.steps, kind
         rows.append({"name": name, **best})
     return rows
@@ -86,9 +89,13 @@ def bench_baseline(rounds: int, rev: str) -> list[dict]:
             best = {}
             for _ in range(rounds):
                 for key, mod in (("current", K), ("baseline", base)):
+                    cpu0 = time.thread_time()
                     r = bk.run_kernel(mod, p, st)
+                    r["cpu"] = time.thread_time() - cpu0
                     if key not in best or r["wall"] < best[key]["wall"]:
-                        best[key] = r
+                        best[key] = {**r, "cpu": min(r["cpu"], best.get(key, r)["cpu"])}
+                    else:
+                        best[key]["cpu"] = min(best[key]["cpu"], r["cpu"])
             c, b = best["current"], best["baseline"]
             same = (c["accepted"] == b["accepted"] and c["rejected"] == b["rejected"]
                     and np.array_equal(c["y_final"], b["y_final"]) and bk.same_obs(b["obs"], c["obs"]))
@@ -122,51 +129,63 @@ def run_paper(out: Path, jobs: int, classify: bool) -> dict:
 
 
 def compare_settle(full_dir: Path, settle_dir: Path) -> dict:
+    """Point by point, the settle run's files against the full run's (see the module docstring).
+
+    A followed point starts from its predecessor's final state; once a predecessor settled, that
+    state differs (it ends elsewhere on its orbit, or on a different one), so the two runs' starts
+    differ from there on. Observables are compared where the starts are the same, bit for bit;
+    points whose start differs are counted apart."""
     from drillsweep.errors import InputError
     from drillsweep.store import load_sweep
 
-    floors = {"x": 1e-3, "phidot": None, "twist": 1.0}
+    floors = {"x": 1e-3, "twist": 1.0}
     per_file, worst = {}, (0.0, "", "")
-    n_points = n_settled = 0
-    flag_changes = {"stick_slip": 0, "bit_bounce": 0, "attractor_class": 0, "period": 0}
-    saved = []
+    count = {"points": 0, "settled": 0, "settled_same_start": 0, "other_start": 0}
+    changes = {"same start": {}, "other start": {}}
+    work = {k: {"steps": 0.0, "point_wall": 0.0, "sim_s": 0.0} for k in ("full", "settle")}
     for f in sorted(full_dir.glob("*.h5")):
         g = settle_dir / f.name
         try:
             full, fast = load_sweep(f), load_sweep(g)
         except InputError:                      # simulate / attractors files are not sweeps
             continue
+        pf = per_file.setdefault(f.name, [0, 0, 0])
         for line, a in full.items():
             b = fast[line]
             ok = (a.ok & b.ok).values
-            settled = (b.settled_early.values == 1) & ok
-            n_points += int(ok.sum())
-            n_settled += int(settled.sum())
-            saved.append(float((b.t_reached.values[settled] - b.window_start.values[settled]).sum())
-                         if settled.any() else 0.0)
-            for flag in flag_changes:
-                if flag in a and flag in b:
-                    flag_changes[flag] += int((a[flag].values[ok] != b[flag].values[ok]).sum())
+            same = ok & np.all(a.initial_state.values == b.initial_state.values, axis=1) \
+                & (a.phi_mr0.values == b.phi_mr0.values)
+            settled = (b.settled_early.values == 1) & same
+            count["points"] += int(ok.sum())
+            count["settled"] += int(((b.settled_early.values == 1) & ok).sum())
+            count["settled_same_start"] += int(settled.sum())
+            count["other_start"] += int((ok & ~same).sum())
+            pf[0] += int(ok.sum())
+            pf[1] += int(((b.settled_early.values == 1) & ok).sum())
+            pf[2] += int((ok & ~same).sum())
+            for key, ds in (("full", a), ("settle", b)):
+                work[key]["steps"] += float(ds.steps.values[ok].sum())
+                work[key]["point_wall"] += float(ds.wall_time.values[ok].sum())
+                work[key]["sim_s"] += float(ds.t_reached.values[ok].sum())
+            for var in ("stick_slip", "bit_bounce", "attractor_class", "period"):
+                if var in a and var in b:
+                    for label, m in (("same start", same), ("other start", ok & ~same)):
+                        changes[label][var] = changes[label].get(var, 0) + int(
+                            (a[var].values[m] != b[var].values[m]).sum())
             if not settled.any():
                 continue
-            omega = a.omega_mr.values[settled] if "omega_mr" in a else None
+            omega = a.omega_mr.values[settled] if "omega_mr" in a.coords else float(a.attrs["omega_mr"])
             for v in OBSERVABLES:
                 va, vb = a[v].values[settled], b[v].values[settled]
                 kind = v.split("_")[0]
-                floor = floors.get(kind)
-                if kind == "phidot":
-                    floor = omega if omega is not None else float(a.attrs.get("omega_mr", 1.0))
+                floor = omega if kind == "phidot" else floors[kind]
                 rel = np.abs(vb - va) / np.maximum(np.abs(va), floor)
                 i = int(np.nanargmax(rel))
                 if rel[i] > worst[0]:
                     coord = {k: float(a[k].values[settled][i]) for k in ("l_dp", "omega_mr")
-                             if k in a.coords and a[k].ndim == 1}
+                             if k in a.coords}
                     worst = (float(rel[i]), f"{f.name} {line} {v}", json.dumps(coord))
-            per_file.setdefault(f.name, [0, 0])
-            per_file[f.name][0] += int(ok.sum())
-            per_file[f.name][1] += int(settled.sum())
-    return {"points": n_points, "settled": n_settled, "worst": worst,
-            "flag_changes": flag_changes, "per_file": per_file}
+    return {**count, "worst": worst, "work": work, "changes": changes, "per_file": per_file}
 
 
 def _rev() -> str:
@@ -176,63 +195,103 @@ def _rev() -> str:
 
 def render(args, rows_a, rows_b, settle, load0) -> str:
     out = [f"Measured {time.strftime('%Y-%m-%d %H:%M')} with `python benchmarks/bench_motion.py"
-           f"{' --paper DIR' if settle else ''}` at commit {_rev()}.",
+           f"{' --paper DIR' * len(settle or [])}` at commit {_rev()}.",
            "", f"Machine: {machine()}. Load average {load0:.1f} at start, "
            f"{os.getloadavg()[0]:.1f} at end (a shared machine: differences below 10 % are noise).",
-           "", f"### (a) classify=True against without, 1500 s, [1400, 1500) s analysed, "
+           ]
+    if rows_a:
+        out += render_a(args, rows_a)
+    return render_bc(out, args, rows_b, settle)
+
+
+def render_a(args, rows_a) -> list[str]:
+    out = ["", f"### (a) classify=True against without, 1500 s, [1400, 1500) s analysed, "
            f"best of {args.rounds} interleaved", "",
            "| preset | class | steps | kernel plain [s] | kernel classify [s] | extra | "
-           "call plain [s] | call classify [s] | extra |",
-           "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+           "call plain [s] | call classify [s] | extra | call CPU plain [s] | CPU classify [s] "
+           "| extra |",
+           "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     tk = [0.0, 0.0]
     tc = [0.0, 0.0]
+    tu = [0.0, 0.0]
     for r in rows_a:
         p, c = r["plain"], r["classify"]
         tk[0] += p["kernel"]
         tk[1] += c["kernel"]
         tc[0] += p["call"]
         tc[1] += c["call"]
+        tu[0] += p["cpu"]
+        tu[1] += c["cpu"]
         out.append(f"| {r['name']} | {c['kind']} | {p['steps']:,} | {p['kernel']:.3f} | "
                    f"{c['kernel']:.3f} | {c['kernel'] / p['kernel'] - 1:+.0%} | {p['call']:.3f} | "
-                   f"{c['call']:.3f} | {c['call'] / p['call'] - 1:+.0%} |")
+                   f"{c['call']:.3f} | {c['call'] / p['call'] - 1:+.0%} | {p['cpu']:.3f} | "
+                   f"{c['cpu']:.3f} | {c['cpu'] / p['cpu'] - 1:+.0%} |")
     out.append(f"| **all six** | | | {tk[0]:.3f} | {tk[1]:.3f} | **{tk[1] / tk[0] - 1:+.0%}** | "
-               f"{tc[0]:.3f} | {tc[1]:.3f} | **{tc[1] / tc[0] - 1:+.0%}** |")
+               f"{tc[0]:.3f} | {tc[1]:.3f} | **{tc[1] / tc[0] - 1:+.0%}** | {tu[0]:.3f} | "
+               f"{tu[1]:.3f} | **{tu[1] / tu[0] - 1:+.0%}** |")
     out += ["", "Target: at most +30 %. The steps are the same with and without (classify changes "
             "no other result)."]
+    return out
+
+
+def render_bc(out, args, rows_b, settle) -> str:
     if rows_b:
         out += ["", f"### (b) what runs that do not ask pay: the kernel against {args.baseline}, "
                 f"best of {args.rounds} interleaved", "",
                 "| preset | accepted | ns/step now | ns/step at " + args.baseline + " | change | "
-                "identical |", "|---|---:|---:|---:|---:|---|"]
+                "CPU ns/step now | CPU ns/step at " + args.baseline + " | change | identical |",
+                "|---|---:|---:|---:|---:|---:|---:|---:|---|"]
         for r in rows_b:
             c, b = r["current"], r["baseline"]
             ns_c, ns_b = 1e9 * c["wall"] / c["accepted"], 1e9 * b["wall"] / b["accepted"]
+            cp_c, cp_b = 1e9 * c["cpu"] / c["accepted"], 1e9 * b["cpu"] / b["accepted"]
             out.append(f"| {r['name']} | {c['accepted']:,} | {ns_c:.0f} | {ns_b:.0f} | "
-                       f"{ns_c / ns_b - 1:+.1%} | {'yes' if r['same'] else '**no**'} |")
+                       f"{ns_c / ns_b - 1:+.1%} | {cp_c:.0f} | {cp_b:.0f} | {cp_c / cp_b - 1:+.1%} | "
+                       f"{'yes' if r['same'] else '**no**'} |")
         wc = sum(r["current"]["wall"] for r in rows_b)
         wb = sum(r["baseline"]["wall"] for r in rows_b)
+        uc = sum(r["current"]["cpu"] for r in rows_b)
+        ub = sum(r["baseline"]["cpu"] for r in rows_b)
         acc = sum(r["current"]["accepted"] for r in rows_b)
         out.append(f"| **all six** | {acc:,} | {1e9 * wc / acc:.0f} | {1e9 * wb / acc:.0f} | "
-                   f"**{wc / wb - 1:+.1%}** | |")
+                   f"**{wc / wb - 1:+.1%}** | {1e9 * uc / acc:.0f} | {1e9 * ub / acc:.0f} | "
+                   f"**{uc / ub - 1:+.1%}** | |")
         out += ["", "Target: at most +3 %. identical: steps, final state and the observers both "
                 "kernels have, bit for bit."]
-    if settle:
-        t, cmp_ = settle["times"], settle["compare"]
+    for one in settle or []:
+        t, cmp_ = one["times"], one["compare"]
         w = cmp_["worst"]
         with_c = " (both with classify = true)" if t.get("classify") else ""
         out += ["", f"### (c) --settle on the paper's specs (sweeps/paper.toml, 6390 points){with_c}", "",
                 "| run | wall | load average (start, end) |", "|---|---:|---|",
                 *(f"| {m} | {t[m]['wall'] / 60:.1f} min | {t[m]['load'][0]:.1f}, "
-                  f"{t[m]['load'][1]:.1f} |" for m in ("full", "settle")),
-                "", f"Time saved: {1 - t['settle']['wall'] / t['full']['wall']:.0%} of the full "
-                f"run. Sweep points: {cmp_['points']}, of which {cmp_['settled']} settled early "
-                f"({', '.join(f'{k}: {v[1]} of {v[0]}' for k, v in cmp_['per_file'].items())}).",
-                f"Largest relative change of {', '.join(OBSERVABLES)} on a settled point: "
-                f"**{w[0]:.1e}** ({w[1]}, at {w[2]}). Flags changed on all sweep points: "
-                f"stick-slip {cmp_['flag_changes']['stick_slip']}, bit-bounce "
-                f"{cmp_['flag_changes']['bit_bounce']}; classes changed "
-                f"{cmp_['flag_changes']['attractor_class']}, periods "
-                f"{cmp_['flag_changes']['period']}."]
+                  f"{t[m]['load'][1]:.1f} |" for m in ("full", "settle", "plain") if m in t),
+                *([f"\n{t['note']}"] if "note" in t else []),
+                "", f"Wall time: {1 - t['settle']['wall'] / t['full']['wall']:.0%} less. Sweep "
+                f"points: {cmp_['points']}, of which {cmp_['settled']} settled early ("
+                + ", ".join(f"{k}: {v[1]} of {v[0]}" for k, v in cmp_['per_file'].items()) + "). "
+                f"{cmp_['other_start']} points started from another state than in the full run "
+                "(followed lines after a settled point: the state handed on differs) ("
+                + ", ".join(f"{k}: {v[2]}" for k, v in cmp_['per_file'].items()) + ").",
+                "",
+                "Load-independent measures of the work, summed over the sweep points: accepted "
+                f"steps {cmp_['work']['full']['steps']:,.0f} → {cmp_['work']['settle']['steps']:,.0f} "
+                f"({cmp_['work']['settle']['steps'] / cmp_['work']['full']['steps'] - 1:+.1%}), "
+                f"simulated time {cmp_['work']['full']['sim_s'] / 3600:,.0f} h → "
+                f"{cmp_['work']['settle']['sim_s'] / 3600:,.0f} h "
+                f"({cmp_['work']['settle']['sim_s'] / cmp_['work']['full']['sim_s'] - 1:+.1%}); the "
+                f"points' own wall times {cmp_['work']['full']['point_wall'] / 60:.1f} → "
+                f"{cmp_['work']['settle']['point_wall'] / 60:.1f} min (load-dependent).",
+                "",
+                f"On the {cmp_['settled_same_start']} settled points with the same start, the "
+                f"largest relative change of {', '.join(OBSERVABLES)}: **{w[0]:.1e}** ({w[1]}, at "
+                f"{w[2]}).",
+                "",
+                "| points | stick-slip flags changed | bit-bounce flags changed | classes changed | "
+                "periods changed |", "|---|---:|---:|---:|---:|",
+                *(f"| {label} | {c.get('stick_slip', 0)} | {c.get('bit_bounce', 0)} | "
+                  f"{c.get('attractor_class', 0)} | {c.get('period', 0)} |"
+                  for label, c in cmp_["changes"].items())]
     return "\n".join(out)
 
 
@@ -240,7 +299,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--baseline", default="87263fd", help="kernel revision for (b) ('' to skip)")
-    ap.add_argument("--paper", metavar="DIR", help="(c): run into DIR/full and DIR/settle (or reuse "
+    ap.add_argument("--paper", metavar="DIR", action="append", help="(c): run into DIR/full and DIR/settle (or reuse "
                     "them when DIR/times.json exists) and compare")
     ap.add_argument("--classify", action="store_true", help="(c) with classify = true on both")
     ap.add_argument("--jobs", type=int, default=2)
@@ -258,14 +317,14 @@ def main(argv=None) -> int:
         if args.baseline:
             print(f"(b) kernel against {args.baseline} ...", flush=True)
             rows_b = bench_baseline(args.rounds, args.baseline)
-    settle = None
-    if args.paper:
-        out = Path(args.paper)
+    settle = []
+    for d in args.paper or []:
+        out = Path(d)
         tf = out / "times.json"
         times = (json.loads(tf.read_text()) if tf.exists()
                  else run_paper(out, args.jobs, args.classify))
-        settle = {"times": times,
-                  "compare": compare_settle(out / "full" / "results", out / "settle" / "results")}
+        settle.append({"times": times, "compare": compare_settle(out / "full" / "results",
+                                                                 out / "settle" / "results")})
     text = render(args, rows_a, rows_b, settle, load0)
     print("\n" + text)
     if args.write:
