@@ -292,6 +292,18 @@ def render_bc(out, args, rows_b, settle) -> str:
                 *(f"| {label} | {c.get('stick_slip', 0)} | {c.get('bit_bounce', 0)} | "
                   f"{c.get('attractor_class', 0)} | {c.get('period', 0)} |"
                   for label, c in cmp_["changes"].items())]
+    if settle:
+        c0 = settle[0]["compare"]
+        out += ["", "Reading: wall times on this shared machine move with its load by tens of per cent "
+                "from file to file, so the step count is the measure of what settle saves: "
+                f"{1 - c0['work']['settle']['steps'] / c0['work']['full']['steps']:.1%} of the steps on "
+                "the paper's specs, because most sweep points are chaotic, regular or stick-slipping "
+                "and never settle. Where the start is the same, a settled point's observables and "
+                "flags are those of the full span (largest change above); but a settled point hands "
+                "its followed successor another state (it stops at another time), and from there the "
+                "followed line is a different, equally valid continuation: in chaotic stretches its "
+                "flags differ as they would with another tolerance. Classes, periods: 0 where the "
+                "runs did not classify."]
     return "\n".join(out)
 
 
