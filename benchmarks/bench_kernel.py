@@ -76,7 +76,7 @@ from results_md import RESULTS, write_section as _write_results  # noqa: E402
 from drillsweep import _kernel as K
 from drillsweep.params import derive
 from drillsweep.presets import SCENARIOS
-from drillsweep.simulate import Settings, kernel_params, motion_off, simulate, warm_up
+from drillsweep.simulate import Settings, kernel_params, simulate, warm_up
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -129,8 +129,10 @@ def run_kernel(kmod, p: np.ndarray, st: Settings) -> dict:
     peaks_x = np.full(st.max_peaks, np.nan)
     peaks_pd = np.full(st.max_peaks, np.nan)
     y_final = np.empty(4)
-    # no section or tangent (a baseline kernel from before them takes no such arguments)
-    off = motion_off() if hasattr(kmod, "N_SEC") else ()
+    # no section, tangent or settle (a baseline kernel from before them takes no such arguments)
+    off = (np.empty((0, kmod.N_SEC)), np.empty(0), np.empty(0)) if hasattr(kmod, "N_SEC") else ()
+    if hasattr(kmod, "N_SETTLE"):
+        off += (np.zeros(kmod.N_SETTLE), np.empty((0, kmod.N_SEC)))
     start = time.perf_counter()
     status = kmod.integrate(kmod.METHOD_RKF45, p, np.zeros(4), float(st.t_end), float(st.transient),
                             float(st.rtol), float(st.atol), float(st.max_step), 0.0, st.max_steps,
@@ -139,6 +141,13 @@ def run_kernel(kmod, p: np.ndarray, st: Settings) -> dict:
     wall = time.perf_counter() - start
     return {"status": status, "wall": wall, "accepted": int(obs[K.O_N_ACCEPTED]),
             "rejected": int(obs[K.O_N_REJECTED]), "y_final": y_final, "obs": obs}
+
+
+def same_obs(old: np.ndarray, new: np.ndarray) -> bool:
+    """The observers two kernels share are bit-identical (a kernel appends its new observers at
+    the end of obs, so an older one's are a prefix)."""
+    n = min(old.shape[0], new.shape[0])
+    return bool(np.array_equal(old[:n], new[:n], equal_nan=True))
 
 
 def load_baseline(rev: str, tmp: Path) -> tuple[object, Path]:
@@ -338,17 +347,23 @@ def agreement(rows: list[dict], label: str, observers: bool) -> str:
 # --- start-up --------------------------------------------------------------------------------------
 
 #: Run with an empty NUMBA_CACHE_DIR: import, compile (warm_up), count refcount call sites.
-#: argv[1], if given, is a kernel file to use instead of drillsweep/_kernel.py (the baseline).
+#: argv[1], if given, is a kernel file to use instead of drillsweep/_kernel.py (the baseline); it is
+#: compiled through run_kernel, which passes only the arguments that kernel takes.
 COLD_CHILD = r"""
 import importlib, importlib.util, json, re, sys, time
 t0 = time.perf_counter()
 S = importlib.import_module("drillsweep.simulate")
+warm = S.warm_up
 if len(sys.argv) > 1:
     spec = importlib.util.spec_from_file_location("kernel_baseline", sys.argv[1])
     S.K = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(S.K)
+    # an older kernel may take fewer arguments than simulate passes: call it as run_kernel does
+    sys.path.insert(0, "benchmarks")
+    import bench_kernel as B
+    warm = lambda: B.run_kernel(S.K, *B.setup("normal", 0.01, 0.0))
 t1 = time.perf_counter()
-S._load_kernel()   # not warm_up(): the baseline's observer layout may differ from simulate's
+warm()
 t2 = time.perf_counter()
 sites = {}
 ir = S.K.integrate.inspect_llvm(S.K.integrate.signatures[0])
@@ -504,7 +519,7 @@ def render(mode: Mode, args: argparse.Namespace, info: dict, rows: list[dict], s
             b = row["baseline"]
             same = (b["accepted"] == r["accepted"] and b["rejected"] == r["rejected"]
                     and np.array_equal(b["y_final"], r["y_final"])
-                    and np.array_equal(b["obs"], r["obs"], equal_nan=True))
+                    and same_obs(b["obs"], r["obs"]))
             cells += [f"{ns(b):.0f}", f"{b['wall'] / r['wall']:.2f}x" + ("" if same else " (DIFFERS)")]
         out.append("| " + " | ".join(cells) + " |")
     wall = sum(r["numba"]["wall"] for r in rows)
@@ -517,12 +532,12 @@ def render(mode: Mode, args: argparse.Namespace, info: dict, rows: list[dict], s
         cells += [f"{total_ns(rows, 'baseline'):.0f}", f"**{bwall / wall:.2f}x**"]
     out.append("| " + " | ".join(cells) + " |")
     if base:
-        same_all = all(np.array_equal(r["baseline"]["obs"], r["numba"]["obs"], equal_nan=True)
+        same_all = all(same_obs(r["baseline"]["obs"], r["numba"]["obs"])
                        and np.array_equal(r["baseline"]["y_final"], r["numba"]["y_final"])
                        for r in rows)
         out += ["", f"Baseline: `drillsweep/_kernel.py` of {base}, loaded beside the current kernel "
                     "and run on the same inputs in the same rounds. Its results (step counts, final "
-                    "state, all observers) are "
+                    "state, all the observers it has) are "
                     + ("bit-identical to the current kernel's in every scenario."
                        if same_all else "NOT identical to the current kernel's (see DIFFERS).")]
 
