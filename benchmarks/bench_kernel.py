@@ -56,7 +56,6 @@ import importlib.util
 import json
 import math
 import os
-import platform
 import pstats
 import random
 import re
@@ -71,7 +70,8 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results_md import RESULTS, write_section as _write_results  # noqa: E402
+from results_md import RESULTS, machine_info as shared_machine_info  # noqa: E402
+from results_md import write_section as _write_results  # noqa: E402
 
 from drillsweep import _kernel as K
 from drillsweep.params import derive
@@ -453,27 +453,7 @@ def top_imports(stderr: str, n: int = 6) -> list[tuple[str, float]]:
 # --- report ----------------------------------------------------------------------------------------
 
 def machine_info() -> dict:
-    cpu = "unknown CPU"
-    try:
-        with open("/proc/cpuinfo") as fh:
-            cpu = next(line.split(":", 1)[1].strip() for line in fh if line.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    import numba
-    import scipy
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "numba": numba.__version__, "numpy": np.__version__, "scipy": scipy.__version__,
-            "cc": compiler()[1], "commit": _git("rev-parse", "--short", "HEAD"),
-            "dirty": bool(_git("status", "--porcelain", "--", "drillsweep/_kernel.py")),
-            "date": time.strftime("%Y-%m-%d %H:%M"), "load": os.getloadavg()[0]}
-
-
-def _git(*args: str) -> str:
-    try:
-        return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True,
-                              check=False).stdout.strip()
-    except OSError:
-        return ""
+    return {**shared_machine_info("drillsweep/_kernel.py"), "cc": compiler()[1]}
 
 
 def ns(run: dict) -> float:
