@@ -21,7 +21,7 @@ from scipy.integrate import solve_ivp
 
 import drillsweep
 from drillsweep import derive, scenario, simulate
-from drillsweep.classify import THRESHOLDS, classify_window, section_scales
+from drillsweep.classify import classify_window, section_scales
 from drillsweep.lyapunov import two_trajectory
 
 

@@ -42,7 +42,6 @@ def cubic(rng, a, b, h, spread):
 
 def random_step(kind, rng, c):
     """(t0, h, s0, d0, s1, d1) of one step of the given kind, for coefficients c."""
-    s_0, n_b, eta = c.s_0, c.n_b, c.eta
     t0 = rng.uniform(0.0, 100.0)
     if kind == "generic":
         h = 10.0 ** rng.uniform(-4, -1.5)
