@@ -817,6 +817,22 @@ def _interior_extrema(t0, h, t_transient, a, da, b, db):
     return v_min, v_max
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _newton_in_bracket(theta, f, df, lo, hi, neg_lo):
+    """One step of the safeguarded Newton iteration of :func:`_hermite_root` and
+    :func:`_gap_root`: shrink the bracket [lo, hi] by theta (f = f(theta), neg_lo: the sign of f
+    at the bracket's lower end), then Newton, or bisection when Newton leaves the bracket.
+    Returns (next theta, lo, hi)."""
+    if (f < 0.0) == neg_lo:
+        lo = theta
+    else:
+        hi = theta
+    new = theta - f / df
+    if not lo < new < hi:
+        new = 0.5 * (lo + hi)
+    return new, lo, hi
+
+
 @njit(cache=True, error_model="numpy")
 def _hermite_root(lo, hi, f_lo, target, h, a, da, b, db):
     """theta in [lo, hi] where the interpolant crosses target (H - target changes sign on the
@@ -827,13 +843,8 @@ def _hermite_root(lo, hi, f_lo, target, h, a, da, b, db):
         f = hermite(theta, h, a, da, b, db) - target
         if f == 0.0:
             return theta
-        if (f < 0.0) == neg_lo:
-            lo = theta
-        else:
-            hi = theta
-        new = theta - f / hermite_slope(theta, h, a, da, b, db)
-        if not lo < new < hi:
-            new = 0.5 * (lo + hi)
+        new, lo, hi = _newton_in_bracket(theta, f, hermite_slope(theta, h, a, da, b, db), lo, hi,
+                                         neg_lo)
         if abs(new - theta) <= ROOT_TOL:
             return new
         theta = new
@@ -921,13 +932,7 @@ def _gap_root(mode, lo, hi, f_lo, h, xa, dxa, xb, dxb, pa, dpa, pb, dpb, s_0, n_
             f, df = g1, g2
         if f == 0.0:
             return theta
-        if (f < 0.0) == neg_lo:
-            lo = theta
-        else:
-            hi = theta
-        new = theta - f / df
-        if not lo < new < hi:
-            new = 0.5 * (lo + hi)
+        new, lo, hi = _newton_in_bracket(theta, f, df, lo, hi, neg_lo)
         if abs(new - theta) <= ROOT_TOL:
             return new
         theta = new

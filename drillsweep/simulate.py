@@ -448,11 +448,8 @@ def simulate(model: str | Params = "normal", *, settings: Settings | None = None
 
 def _ordered_peaks(buf: np.ndarray, count: int) -> np.ndarray:
     """The ring buffer in time order (oldest kept peak first), NaN-padded at the end."""
-    cap = buf.shape[0]
-    if count <= cap:
-        return buf.copy()
-    start = count % cap
-    return np.concatenate([buf[start:], buf[:start]])
+    kept = _ordered_rows(buf, count)
+    return np.concatenate([kept, np.full(buf.shape[0] - kept.shape[0], np.nan)])
 
 
 def _finite_or_nan(v: float) -> float:
