@@ -70,7 +70,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results_md import RESULTS, machine_info as shared_machine_info  # noqa: E402
+from results_md import add_write_flags, machine_info as shared_machine_info, RESULTS  # noqa: E402
 from results_md import write_section as _write_results  # noqa: E402
 
 from drillsweep import _kernel as K
@@ -619,10 +619,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="short spans, one round (about 1 min)")
     ap.add_argument("--baseline", metavar="REV",
                     help="also time drillsweep/_kernel.py of this git revision, side by side")
-    group = ap.add_mutually_exclusive_group()
-    group.add_argument("--write", dest="write", action="store_true", default=None,
-                       help="write the Kernel section of RESULTS.md (the default for a full run)")
-    group.add_argument("--no-write", dest="write", action="store_false")
+    add_write_flags(ap, "the Kernel section of RESULTS.md")
     args = ap.parse_args(argv)
     mode = QUICK if args.quick else FULL
     write = (not args.quick) if args.write is None else args.write

@@ -79,7 +79,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results_md import RESULTS, machine_info, write_section  # noqa: E402
+from results_md import add_write_flags, machine_info, RESULTS, write_section  # noqa: E402
 
 from drillsweep import _kernel as K
 from drillsweep.params import derive
@@ -1002,10 +1002,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="render the report from the raw numbers of an earlier run "
                          "(benchmarks/_build/methods.json) instead of measuring; with --paper, "
                          "measure only the paper run and add it to that file")
-    group = ap.add_mutually_exclusive_group()
-    group.add_argument("--write", dest="write", action="store_true", default=None,
-                       help="write the Methods section and the figure (default for a full run)")
-    group.add_argument("--no-write", dest="write", action="store_false")
+    add_write_flags(ap, "the Methods section and the figure")
     args = ap.parse_args(argv)
     mode = QUICK if args.quick else FULL
     write = (not args.quick) if args.write is None else args.write

@@ -47,7 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_kernel as bk  # noqa: E402
-from results_md import RESULTS, machine, write_section  # noqa: E402
+from results_md import add_write_flags, machine, RESULTS, write_section  # noqa: E402
 
 from drillsweep import _kernel as K  # noqa: E402
 from drillsweep import simulate  # noqa: E402
@@ -315,9 +315,7 @@ def main(argv=None) -> int:
     ap.add_argument("--classify", action="store_true", help="(c) with classify = true on both")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--skip-a", action="store_true", help="skip (a) and (b)")
-    group = ap.add_mutually_exclusive_group()
-    group.add_argument("--write", dest="write", action="store_true", default=True)
-    group.add_argument("--no-write", dest="write", action="store_false")
+    add_write_flags(ap, "the Motion costs section of RESULTS.md", default=True)
     args = ap.parse_args(argv)
     load0 = os.getloadavg()[0]
     warm_up()

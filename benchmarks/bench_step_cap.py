@@ -46,7 +46,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from results_md import RESULTS, machine, write_section  # noqa: E402
+from results_md import add_write_flags, machine, RESULTS, write_section  # noqa: E402
 
 from drillsweep.presets import scenario  # noqa: E402
 from drillsweep.simulate import Settings, simulate, warm_up  # noqa: E402
@@ -200,10 +200,7 @@ def render(rows: list[dict], t_end: float, transient: float, quick: bool) -> str
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="300 s spans, window [250, 300) s")
-    group = ap.add_mutually_exclusive_group()
-    group.add_argument("--write", dest="write", action="store_true", default=None,
-                       help="write the Step cap section of RESULTS.md (default for a full run)")
-    group.add_argument("--no-write", dest="write", action="store_false")
+    add_write_flags(ap, "the Step cap section of RESULTS.md")
     args = ap.parse_args(argv)
     t_end, transient = (300.0, 250.0) if args.quick else (1500.0, 1400.0)
     write = (not args.quick) if args.write is None else args.write

@@ -54,6 +54,15 @@ def machine_info(watched: str = "drillsweep") -> dict:
             "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load": os.getloadavg()[0]}
 
 
+def add_write_flags(parser, what: str, default: bool | None = None) -> None:
+    """``--write`` / ``--no-write`` (dest ``write``): whether to write ``what`` into RESULTS.md;
+    ``default`` None lets the script decide (usually: yes for a full run, no for --quick)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--write", dest="write", action="store_true", default=default,
+                       help=f"write {what} (default for a full run)")
+    group.add_argument("--no-write", dest="write", action="store_false")
+
+
 def write_section(title: str, text: str) -> None:
     """Replace (or append) the ``## title`` section of RESULTS.md, keeping the others."""
     old = RESULTS.read_text() if RESULTS.exists() else "# Benchmark results\n"
