@@ -226,3 +226,13 @@ def _points(points) -> np.ndarray:
     if pts.ndim != 2 or pts.shape[1] != len(SECTION_NAMES):
         raise InputError(f"section points must have shape (n, 4), got {pts.shape}")
     return pts
+
+
+def attributes(settings) -> dict[str, object]:
+    """How a classified result was classified (the file attributes; {} when not classified)."""
+    if not settings.classify:
+        return {}
+    from .provenance import canonical_json
+
+    return {"classify_thresholds_json": canonical_json(THRESHOLDS.to_dict()),
+            "max_sections": settings.max_sections}

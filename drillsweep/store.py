@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
@@ -194,9 +195,20 @@ def class_meanings() -> str:
     return " ".join(("not_computed", *CLASSES))
 
 
+#: Per-point variables of a WOB x speed map (drillsweep.grid), after the others.
+MAP_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
+    ("severity", "f8", None, np.nan, "1", "stick-slip severity (phidot_max - phidot_min) / (2 omega_mr)"),
+    ("x_range", "f8", None, np.nan, "m", "range x_max - x_min of the axial displacement in the window"),
+    ("regime", "i1", None, -1, "1", "regime: 0 normal, 1 stick-slip, 2 bit-bounce, 3 both (flag_meanings)"),
+)
+REGIME_MEANINGS = "not_computed normal stick_slip bit_bounce both"
+
+
 def variables_of(group) -> tuple[tuple[str, str, str | None, object, str, str], ...]:
-    """The per-point variables a sweep group holds (the classified ones only if it has them)."""
-    return SWEEP_VARIABLES + (CLASS_VARIABLES if "attractor_class" in group else ())
+    """The per-point variables a sweep group holds and every point writes (the classified and
+    map ones only if it has them)."""
+    return (SWEEP_VARIABLES + (CLASS_VARIABLES if "attractor_class" in group else ())
+            + (MAP_VARIABLES if "severity" in group else ()))
 
 
 #: Variables that differ between identical runs (timings): excluded from bitwise comparisons.
@@ -233,23 +245,28 @@ class SweepFile:
     def __init__(self, path: str | os.PathLike, f: h5py.File):
         self.path = str(path)
         self.f = f
-        self._done = {name: np.asarray(f[name]["done"][()], dtype=bool)
-                      for name in f.keys() if isinstance(f[name], h5py.Group)}
+        self._done = {name: np.asarray(f[name]["done"][()], dtype=bool).ravel()
+                      for name in f.keys()
+                      if isinstance(f[name], h5py.Group) and "done" in f[name]}
+        self._shape = {name: f[name]["done"].shape for name in self._done}
         self._rows: dict[str, list] = {}      # per line: (name, dataset id, dtype, row shape)
         self._spaces: dict[tuple, h5py.h5s.SpaceID] = {}
 
     # creation / opening
     @classmethod
-    def create(cls, path, spec, root_attrs: dict[str, object], group_attrs: dict[str, dict],
-               max_peaks: int) -> SweepFile:
-        """Write the empty skeleton to ``path.part``, then rename it to ``path`` (atomic)."""
+    def create(cls, path, layouts: list[GroupLayout], root_attrs: dict[str, object],
+               max_peaks: int, classify: bool, extra=None) -> SweepFile:
+        """Write the empty skeleton to ``path.part``, then rename it to ``path`` (atomic).
+        ``extra(f)`` adds what else the file holds (the preallocated catalogue of basins)."""
         check_writable(path)
         part = Path(f"{path}.part")
         try:
             with h5py.File(part, "w") as f:
                 set_attrs(f, root_attrs)
-                for line in spec.lines:
-                    _create_group(f, spec, line, group_attrs.get(line.name, {}), max_peaks)
+                for layout in layouts:
+                    _create_group(f, layout, max_peaks, classify)
+                if extra is not None:
+                    extra(f)
             os.replace(part, path)
         finally:
             part.unlink(missing_ok=True)
@@ -264,7 +281,7 @@ class SweepFile:
                 kind, old_hash = f.attrs.get("kind"), f.attrs.get("spec_sha256")
                 old_json = str(f.attrs.get("spec_json", "{}"))
                 for name, g in f.items():
-                    if isinstance(g, h5py.Group):
+                    if isinstance(g, h5py.Group) and "done" in g:
                         for var in (*(v[0] for v in variables_of(g)), "done"):
                             g[var][()]              # every dataset must read back
         except OSError as exc:
@@ -291,37 +308,46 @@ class SweepFile:
         rows = self._rows.get(line)
         if rows is None:
             g = self.f[line]
-            rows = [(name, g[name].id, g[name].dtype, (1, *g[name].shape[1:]))
+            nd = len(self._shape[line])
+            rows = [(name, g[name].id, g[name].dtype, (1,) * nd + g[name].shape[nd:])
                     for name in (*(v[0] for v in variables_of(g)), "done")]
             self._rows[line] = rows
+        index = np.unravel_index(k, self._shape[line])
         for name, dsid, dtype, shape in rows:
             value = 1 if name == "done" else rec[name]        # the done mark goes last
-            self._write_row(dsid, k, np.ascontiguousarray(value, dtype=dtype).reshape(shape))
+            self._write_row(dsid, index, np.ascontiguousarray(value, dtype=dtype).reshape(shape))
         self._done[line][k] = True
         self.f.flush()
 
-    def _write_row(self, dsid, k: int, row: np.ndarray) -> None:
+    def _write_row(self, dsid, index: tuple, row: np.ndarray) -> None:
         mspace = self._spaces.get(row.shape)
         if mspace is None:
             mspace = self._spaces[row.shape] = h5py.h5s.create_simple(row.shape)
         fspace = dsid.get_space()
-        fspace.select_hyperslab((k,) + (0,) * (row.ndim - 1), row.shape)
+        fspace.select_hyperslab(tuple(int(i) for i in index) + (0,) * (row.ndim - len(index)),
+                                row.shape)
         dsid.write(mspace, fspace, row)
 
     def read_point(self, line: str, k: int) -> dict[str, object]:
         g = self.f[line]
-        return {name: g[name][k] for name, *_ in variables_of(g)}
+        index = np.unravel_index(k, self._shape[line])
+        return {name: g[name][index] for name, *_ in variables_of(g)}
 
-    def failed(self, lines: list[str]) -> list[tuple[str, float, str]]:
+    def failed(self, lines: list[str]) -> list[tuple[str, str, str]]:
+        """(group, where as 'coord=value, ...', status message) of every failed done point."""
         from .simulate import Status
 
         out = []
         for line in lines:
             g = self.f[line]
-            status = g["status"][()]
-            coord = g[g.attrs["coordinate"]][()]
+            status = g["status"][()].ravel()
+            coords = [(scale.name.rsplit("/", 1)[-1], scale[()]) for scale in
+                      (dim[0] for dim in g["done"].dims)]
             for k in np.flatnonzero((status > 0) & self._done[line]):
-                out.append((line, float(coord[k]), Status(int(status[k])).message))
+                index = np.unravel_index(k, self._shape[line])
+                where = ", ".join(f"{name}={values[i]:g}" for (name, values), i
+                                  in zip(coords, index))
+                out.append((line, where, Status(int(status[k])).message))
         return out
 
     def append_history(self, text: str) -> None:
@@ -339,23 +365,44 @@ class SweepFile:
         self.close()
 
 
-def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks: int) -> None:
-    from .units import RAD_S_PER_RPM
+@dataclass(frozen=True)
+class Coord:
+    """A dimension of a group (a dimension scale), or an auxiliary coordinate along one."""
 
-    g = f.create_group(line.name)
-    set_attrs(g, attrs)
-    n = len(line.values)
-    coord_name = spec.coordinate
-    if coord_name == "l_dp":
-        coord = make_scale(g, "l_dp", np.asarray(line.values), "m", "drill-pipe length")
-        extra_coords = ""
-    else:
-        coord = make_scale(g, "omega_mr", np.asarray(line.values), "rad/s", "rotary-table speed")
-        rpm = g.create_dataset("rpm", data=np.asarray(line.values) / RAD_S_PER_RPM)
-        rpm.attrs["units"] = "rpm"
-        rpm.attrs["long_name"] = "rotary-table speed in revolutions per minute"
-        attach(rpm, coord)
-        extra_coords = "rpm"
+    name: str
+    values: np.ndarray
+    units: str
+    long_name: str
+    dim: int = 0                   # for an auxiliary coordinate: the dimension it runs along
+
+
+@dataclass(frozen=True)
+class GroupLayout:
+    """What one group of a sweep file holds: its point dimensions (1 for a line, 2 for a map),
+    auxiliary coordinates (rpm beside omega_mr), attributes and extra per-point variables."""
+
+    name: str
+    dims: tuple[Coord, ...]
+    attrs: dict
+    aux: tuple[Coord, ...] = ()
+    variables: tuple = ()
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return tuple(len(d.values) for d in self.dims)
+
+
+def _create_group(f: h5py.File, layout: GroupLayout, max_peaks: int, classify: bool) -> None:
+    g = f.create_group(layout.name)
+    set_attrs(g, layout.attrs)
+    coords = [make_scale(g, d.name, np.asarray(d.values), d.units, d.long_name)
+              for d in layout.dims]
+    for a in layout.aux:
+        ds = g.create_dataset(a.name, data=np.asarray(a.values))
+        ds.attrs["units"] = a.units
+        ds.attrs["long_name"] = a.long_name
+        attach(ds, coords[a.dim])
+    extra_coords = " ".join(a.name for a in layout.aux)
     peak = make_scale(g, "peak", np.arange(max_peaks, dtype=np.int64), "1",
                       "index of a stored peak (oldest first)")
     state = g.create_dataset("state", data=np.array(STATE_NAMES, dtype=h5py.string_dtype()))
@@ -363,7 +410,7 @@ def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks:
     state.make_scale("state")
     variables = SWEEP_VARIABLES
     extra_dims = {"peak": (peak,), "state": (state,)}
-    if spec.settings.classify:
+    if classify:
         variables += CLASS_VARIABLES
         section = make_scale(g, "section", np.arange(SECTION_KEEP, dtype=np.int64), "1",
                              "index of a stored lobe passage (oldest first)")
@@ -372,28 +419,26 @@ def _create_group(f: h5py.File, spec, line, attrs: dict[str, object], max_peaks:
         column.attrs["long_name"] = "section point component"
         column.make_scale("section_column")
         extra_dims["section"] = (section, column)
-    for name, dtype, extra, fill, units, long_name in variables:
+    for name, dtype, extra, fill, units, long_name in variables + tuple(layout.variables):
         # contiguous and written in full now: later writes only overwrite bytes (SweepFile)
         dims = extra_dims[extra] if extra is not None else ()
-        shape = (n, *(d.shape[0] for d in dims))
+        shape = (*layout.shape, *(d.shape[0] for d in dims))
         ds = g.create_dataset(name, data=np.full(shape, fill, dtype=dtype), fillvalue=fill)
-        attach(ds, coord, *dims)
+        attach(ds, *coords, *dims)
         ds.attrs["units"] = units
         ds.attrs["long_name"] = long_name
         ds.attrs["_FillValue"] = np.array(fill, dtype=dtype)
         if extra_coords:
             ds.attrs["coordinates"] = extra_coords
-        if name == "status":
-            ds.attrs["flag_values"] = np.array([-1, 0, 1, 2, 3], dtype="i1")
-            ds.attrs["flag_meanings"] = STATUS_MEANINGS
-        if name == "attractor_class":
-            meanings = class_meanings()
+        meanings = {"status": STATUS_MEANINGS, "attractor_class": class_meanings(),
+                    "regime": REGIME_MEANINGS}.get(name)
+        if meanings is not None:
             ds.attrs["flag_values"] = np.arange(-1, len(meanings.split()) - 1, dtype="i1")
             ds.attrs["flag_meanings"] = meanings
-    done = g.create_dataset("done", data=np.zeros(n, dtype="u1"), fillvalue=0)
+    done = g.create_dataset("done", data=np.zeros(layout.shape, dtype="u1"), fillvalue=0)
     done.attrs["units"] = "1"
     done.attrs["long_name"] = "point finished and written (1) or not (0)"
-    attach(done, coord)
+    attach(done, *coords)
 
 
 def _spec_difference(old_json: str, new_json: str) -> str:
@@ -433,7 +478,15 @@ def summarize(path: str | os.PathLike) -> dict[str, object]:
             status = g["status"][()]
             coord = g.attrs.get("coordinate", "")
             values = g[coord][()] if coord in g else np.array([])
-            groups.append({
+            grid = {}
+            if "axes_json" in g.attrs:           # a map / basins / fractions grid
+                axes = json.loads(g.attrs["axes_json"])
+                coord = " x ".join(a["dimension"] for a in axes)
+                grid = {"shape": list(done.shape),
+                        "axes": [{"name": a["name"], "dimension": a["dimension"],
+                                  "first": float(g[a["dimension"]][0]),
+                                  "last": float(g[a["dimension"]][-1])} for a in axes]}
+            groups.append({**grid,
                 "group": name, "ic": str(g.attrs.get("ic", "")),
                 "direction": str(g.attrs.get("direction", "")),
                 "wob_N": float(g.attrs.get("wob_N", np.nan)),
@@ -447,6 +500,11 @@ def summarize(path: str | os.PathLike) -> dict[str, object]:
                 **_class_counts(g, done),
             })
         out["groups"] = groups
+        if "catalogue" in f and int(f["catalogue"].attrs["n_attractors"]) >= 0:
+            c = f["catalogue"]
+            n = min(int(c.attrs["n_attractors"]), c["attractor"].shape[0])
+            out["attractors"] = int(c.attrs["n_attractors"])
+            out["points_per_attractor"] = [int(v) for v in c["points"][:n]]
         if out["kind"] == "trajectory" and "t" in f:
             out["samples"] = int(f["t"].shape[0])
         return out
@@ -508,23 +566,28 @@ def merge_shards(paths: list[str], out: str, overwrite: bool = False) -> dict[st
         points = 0
         with _open_for_writing(tmp) as dst:
             owner = {name: np.where(dst[name]["done"][()].astype(bool), 0, -1)
-                     for name in dst.keys() if isinstance(dst[name], h5py.Group)}
+                     for name in dst.keys()
+                     if isinstance(dst[name], h5py.Group) and "done" in dst[name]}
             for i, p in enumerate(ordered[1:], start=1):
                 with h5py.File(p, "r") as src:
                     for name, own in owner.items():
                         done = src[name]["done"][()].astype(bool)
-                        clash = np.flatnonzero(done & (own >= 0))
+                        clash = np.flatnonzero((done & (own >= 0)).ravel())
                         if clash.size:
+                            first = own.ravel()[clash[0]]
                             raise InputError(f"point {clash[0]} of {name} is done in both "
-                                             f"{ordered[own[clash[0]]]} and {p} (overlapping)")
-                        rows = np.flatnonzero(done)
+                                             f"{ordered[first]} and {p} (overlapping)")
                         for var, *_ in variables_of(dst[name]):
-                            dst[name][var][rows] = src[name][var][()][rows]
-                        dst[name]["done"][rows] = 1
-                        own[rows] = i
+                            merged = dst[name][var][()]
+                            merged[done] = src[name][var][()][done]
+                            dst[name][var][...] = merged
+                        merged = dst[name]["done"][()]
+                        merged[done] = 1
+                        dst[name]["done"][...] = merged
+                        own[done] = i
             for name, own in owner.items():
                 if np.any(own < 0):
-                    k = int(np.flatnonzero(own < 0)[0])
+                    k = int(np.flatnonzero(own.ravel() < 0)[0])
                     raise InputError(f"{int(np.count_nonzero(own < 0))} point(s) of {name} are done "
                                      f"in no shard (first: index {k}); resume the unfinished shard")
                 points += own.size
@@ -590,3 +653,77 @@ def stretches(values: np.ndarray, mask: np.ndarray, unit: str = "") -> str:
     runs = ", ".join(f"{values[a]:g}" if a == b else f"{values[a]:g}–{values[b]:g}"
                      for a, b in zip(starts, ends))
     return f"{runs} {unit}".rstrip()
+
+
+# --- attractor catalogues of basins and fractions grids ---------------------------------------------
+
+#: (name, dtype, fill, units, long_name) of each catalogue entry (drillsweep.catalogue).
+CATALOGUE_VARIABLES = (
+    ("attractor_class", "i1", -1, "1", "class of the representative's motion (flag_meanings)"),
+    ("stick_slip", "i1", -1, "1", "stick-slip on the attractor (1 yes, 0 no, -1 no entry)"),
+    ("bit_bounce", "i1", -1, "1", "bit-bounce on the attractor (1 yes, 0 no, -1 no entry)"),
+    ("period", "i2", -1, "1", "period in lobe passages of the representative (0 none)"),
+    ("x_max", "f8", np.nan, "m", "highest x of the representative's window"),
+    ("x_min", "f8", np.nan, "m", "lowest x of the representative's window"),
+    ("phidot_max", "f8", np.nan, "rad/s", "highest phi_dot of the representative's window"),
+    ("phidot_min", "f8", np.nan, "rad/s", "lowest phi_dot of the representative's window"),
+    ("representative", "i8", -1, "1", "flat index (C order) of the grid point that defines the entry"),
+    ("points", "i8", -1, "1", "grid points that reached the attractor"),
+)
+
+
+def create_catalogue(f: h5py.File, size: int, entry_sections: int,
+                     along: Coord | None = None) -> None:
+    """The empty ``catalogue`` group (written in full now, filled by write_catalogue):
+    ``size`` entries, and the basin fraction per entry, or per (``along`` value, entry)."""
+    g = f.create_group("catalogue")
+    g.attrs["n_attractors"] = -1
+    entry = make_scale(g, "attractor", np.arange(size, dtype=np.int64), "1", "attractor number")
+    sec = make_scale(g, "entry_section", np.arange(entry_sections, dtype=np.int64), "1",
+                     "index of a stored lobe passage of the representative")
+    column = g.create_dataset("section_column",
+                              data=np.array(SECTION_COLUMNS, dtype=h5py.string_dtype()))
+    column.make_scale("section_column")
+    for name, dtype, fill, units, long_name in CATALOGUE_VARIABLES:
+        _catalogue_dataset(g, name, (size,), dtype, fill, units, long_name, entry)
+    _catalogue_dataset(g, "section_points", (size, entry_sections, len(SECTION_COLUMNS)), "f8",
+                       np.nan, "s, m, m/s, rad, rad/s", "lobe passages of the representative",
+                       entry, sec, column)
+    if along is None:
+        _catalogue_dataset(g, "fraction", (size,), "f8", np.nan, "1",
+                           "basin fraction: share of the good grid points that reached it", entry)
+    else:
+        coord = make_scale(g, along.name, np.asarray(along.values), along.units, along.long_name)
+        _catalogue_dataset(g, "fraction", (len(along.values), size), "f8", np.nan, "1",
+                           "basin fraction at each parameter value", coord, entry)
+    g["attractor_class"].attrs["flag_meanings"] = class_meanings()
+
+
+def _catalogue_dataset(g, name, shape, dtype, fill, units, long_name, *scales) -> None:
+    ds = g.create_dataset(name, data=np.full(shape, fill, dtype=dtype), fillvalue=fill)
+    ds.attrs["units"] = units
+    ds.attrs["long_name"] = long_name
+    ds.attrs["_FillValue"] = np.array(fill, dtype=dtype)
+    attach(ds, *scales)
+
+
+def write_catalogue(f: h5py.File, group: str, labels: np.ndarray, entries: dict[str, np.ndarray],
+                    fraction: np.ndarray) -> None:
+    """Fill the catalogue (entries beyond its size are labelled -2, not catalogued) and each
+    grid point's ``attractor`` label; then mark the file analysed."""
+    g = f["catalogue"]
+    size = g["attractor"].shape[0]
+    n = min(size, len(entries["representative"]))
+    labels = np.where(labels >= size, -2, labels)
+    for name, values in entries.items():
+        full = g[name][()]
+        full[:n] = values[:n]
+        g[name][...] = full
+    full = g["fraction"][()]
+    full[..., :n] = fraction[..., :n]
+    full[..., n:] = 0.0
+    g["fraction"][...] = full
+    f[group]["attractor"][...] = labels.reshape(f[group]["attractor"].shape)
+    g.attrs["n_attractors"] = len(entries["representative"])
+    f.attrs["analysed"] = 1
+    f.flush()

@@ -54,6 +54,11 @@ def parse_range(text: str, what: str) -> np.ndarray:
         nums = [float(p) for p in parts]
     except ValueError:
         raise InputError(f"malformed {what} range {text!r}: expected START:STOP:STEP") from None
+    return range_values(nums, text, what)
+
+
+def range_values(nums: list[float], text: str, what: str) -> np.ndarray:
+    """The grid of ``[START, STOP, STEP]`` (or ``[VALUE]``) parsed from ``text``."""
     if len(nums) == 1:
         nums = [nums[0], nums[0], 1.0]
     if len(nums) != 3 or not all(math.isfinite(v) for v in nums):
@@ -104,12 +109,33 @@ class SweepSpec:
     def coordinate(self) -> str:
         return COORDINATE[self.sweep]
 
-    def point_params(self, line: Line, k: int) -> Params:
+    def point_params(self, line: Line | str, k: int) -> Params:
         """A new Params for point k of a line (never a mutated shared object)."""
+        if isinstance(line, str):
+            line = self.line(line)
         return self.base.replace(F_b=line.wob_N, **{self.coordinate: line.values[k]})
 
     def line(self, name: str) -> Line:
         return next(ln for ln in self.lines if ln.name == name)
+
+    # what run_sweep asks of every spec (sweep lines here; drillsweep.grid for maps and basins)
+    def group_names(self) -> list[str]:
+        return [ln.name for ln in self.lines]
+
+    def independent_points(self) -> list[tuple[str, int]]:
+        """The points that start from a given state (restarted lines), in order."""
+        return [(ln.name, k) for ln in self.lines if ln.ic == RESTARTED
+                for k in range(len(ln.values))]
+
+    def chains(self) -> list[list[tuple[str, int]]]:
+        """Points that start from the previous one's final state, chain by chain (followed
+        lines; a frequency down line continues its up line's chain)."""
+        return [[(ln.name, k) for ln in ch.lines for k in range(len(ln.values))]
+                for ch in _chains(self, set(self.group_names()))]
+
+    def start_state(self, name: str, k: int) -> tuple[np.ndarray, float]:
+        """State and rotary-table angle of an independent point or a chain's first point."""
+        return np.array(self.initial_state, dtype=np.float64), 0.0
 
     @property
     def n_points(self) -> int:
@@ -210,7 +236,17 @@ def point_record(result: Result) -> dict[str, object]:
     rec["final_state"] = np.asarray(result.final_state, dtype=np.float64)
     if result.settings.classify:
         rec.update(class_record(result))
+    rec.update(map_record(result))
     return rec
+
+
+def map_record(result: Result) -> dict[str, object]:
+    """What a map stores beyond a sweep's record (store.MAP_VARIABLES): the stick-slip severity
+    (phidot_max - phidot_min) / (2 omega_mr), the range of x and the regime code."""
+    omega = result.coefficients.omega_mr
+    return {"severity": (result.phidot_max - result.phidot_min) / (2.0 * omega),
+            "x_range": result.x_max - result.x_min,
+            "regime": int(result.stick_slip) + 2 * int(result.bit_bounce)}
 
 
 def class_record(result: Result) -> dict[str, object]:
@@ -237,27 +273,30 @@ def run_point(params: Params, settings: Settings, state: np.ndarray, phi_mr0: fl
 
 @dataclass
 class _Chain:
+    """Points of a sweep that each start from the previous one's final state."""
+
+    points: list[tuple[str, int]]
+    pos: int = 0                     # the next point to compute
+    state: np.ndarray | None = None  # handover for the next point
+    phi_mr0: float = 0.0
+
+
+@dataclass
+class _LineChain:
     """The followed lines that feed each other (a frequency up line and its down line)."""
 
     lines: list[Line]
-    pos: int = 0                     # index into the flattened points of the chain
-    state: np.ndarray | None = None  # handover for the next point
-    phi_mr0: float = 0.0
-    busy: bool = False
-
-    def points(self) -> list[tuple[str, int]]:
-        return [(ln.name, k) for ln in self.lines for k in range(len(ln.values))]
 
 
-def _chains(spec: SweepSpec, names: set[str]) -> list[_Chain]:
+def _chains(spec: SweepSpec, names: set[str]) -> list[_LineChain]:
     followed = [ln for ln in spec.lines if ln.ic == FOLLOWED and ln.name in names]
-    chains: list[_Chain] = []
+    chains: list[_LineChain] = []
     for ln in followed:
         if ln.start_after is not None and ln.start_after in names:
             chain = next(c for c in chains if c.lines[-1].name == ln.start_after)
             chain.lines.append(ln)
         else:
-            chains.append(_Chain([ln]))
+            chains.append(_LineChain([ln]))
     return chains
 
 
@@ -308,9 +347,10 @@ class SweepOutcome:
     path: str
     n_points: int
     n_computed: int
-    failed: list[tuple[str, float, str]]   # (line, coordinate value, reason)
+    failed: list[tuple[str, str, str]]     # (group, "coordinate=value", reason)
     wall_time: float                        # [s] including loading the kernel and workers
     summary: str = ""                       # the progress line at the end
+    complete: bool = False                  # every point of every group is done (all shards)
 
 
 def _term_handler(signum, frame):  # noqa: ARG001
@@ -420,19 +460,16 @@ def run_sweep(spec: SweepSpec, writer, backend=None, quiet: bool = False,
     from .simulate import warm_up
 
     backend = backend or LocalBackend(1)
-    done = {ln.name: writer.done(ln.name) for ln in spec.lines}
-    restarted_all = [(ln, k) for ln in spec.lines if ln.ic == RESTARTED
-                     for k in range(len(ln.values))]
-    chains = _shard_filter(_chains(spec, {ln.name for ln in spec.lines}), shard)
-    mine = _shard_filter(restarted_all, shard)
-    restarted = [(ln, k) for ln, k in mine if not done[ln.name][k]]
+    names = spec.group_names()
+    done = {name: writer.done(name) for name in names}
+    chains = [_Chain(pts) for pts in _shard_filter(spec.chains(), shard)]
+    mine = _shard_filter(spec.independent_points(), shard)
+    restarted = [(name, k) for name, k in mine if not done[name][k]]
     for ch in chains:
-        pts = ch.points()
-        ch.pos = 0
-        while ch.pos < len(pts) and done[pts[ch.pos][0]][pts[ch.pos][1]]:
+        while ch.pos < len(ch.points) and done[ch.points[ch.pos][0]][ch.points[ch.pos][1]]:
             ch.pos += 1
-        ch.state, ch.phi_mr0 = _chain_seed(spec, writer, ch, pts)
-    total = len(mine) + sum(len(ch.points()) for ch in chains)
+        ch.state, ch.phi_mr0 = _chain_seed(spec, writer, ch)
+    total = len(mine) + sum(len(ch.points) for ch in chains)
     already = (len(mine) - len(restarted)) + sum(ch.pos for ch in chains)
     progress = Progress(total, already, quiet, label)
     warm_up()                     # compile or load the numba cache here, before workers start
@@ -443,21 +480,19 @@ def run_sweep(spec: SweepSpec, writer, backend=None, quiet: bool = False,
             while True:
                 wave: list[tuple] = []
                 for ci, ch in enumerate(chains):
-                    pts = ch.points()
-                    if ch.pos < len(pts):
-                        name, k = pts[ch.pos]
-                        ln = spec.line(name)
-                        wave.append((("chain", ci, name, k), (spec.point_params(ln, k),
+                    if ch.pos < len(ch.points):
+                        name, k = ch.points[ch.pos]
+                        wave.append((("chain", ci, name, k), (spec.point_params(name, k),
                                                               spec.settings, ch.state, ch.phi_mr0)))
                 # beside ready chain points, fill the free workers; without chains, stream all
                 n_slots = backend.slots
                 fill = (-(-max(n_slots, len(wave)) // n_slots) * n_slots if wave
                         else len(restarted))
                 while restarted and len(wave) < fill:
-                    ln, k = restarted.pop(0)
-                    wave.append((("restarted", -1, ln.name, k),
-                                 (spec.point_params(ln, k), spec.settings,
-                                  np.array(spec.initial_state), 0.0)))
+                    name, k = restarted.pop(0)
+                    wave.append((("restarted", -1, name, k),
+                                 (spec.point_params(name, k), spec.settings,
+                                  *spec.start_state(name, k))))
                 if not wave:
                     break
                 for key, rec in backend.map(wave):
@@ -474,9 +509,10 @@ def run_sweep(spec: SweepSpec, writer, backend=None, quiet: bool = False,
         progress.close()
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
-    failed = writer.failed([ln.name for ln in spec.lines])
+    failed = writer.failed(names)
+    complete = all(bool(np.all(writer.done(name))) for name in names)
     return SweepOutcome(writer.path, total, computed, failed, time.monotonic() - progress.start,
-                        progress.line())
+                        progress.line(), complete)
 
 
 def _main_thread() -> bool:
@@ -485,16 +521,15 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _chain_seed(spec: SweepSpec, writer, ch: _Chain, pts: list[tuple[str, int]]
-                ) -> tuple[np.ndarray, float]:
+def _chain_seed(spec, writer, ch: _Chain) -> tuple[np.ndarray, float]:
     """The state the chain's next point starts from: the handover of the last good done point,
-    or the spec's initial state when nothing of the chain is done yet."""
+    or the spec's start state of the chain's first point when nothing of it is done yet."""
     for j in range(ch.pos - 1, -1, -1):
-        name, k = pts[j]
+        name, k = ch.points[j]
         rec = writer.read_point(name, k)
         if rec["status"] == 0:
             return handover(rec["final_state"], rec["phi_mr_end"])
-    return np.array(spec.initial_state, dtype=np.float64), 0.0
+    return spec.start_state(*ch.points[0])
 
 
 def default_jobs() -> int:
@@ -522,16 +557,17 @@ def estimate_seconds(job, n_jobs: int, calibration_span: float = 20.0) -> float:
         return job.n_points * job.t_end * 2e-4
     span = min(calibration_span, spec.settings.t_end)
     settings = spec.settings.replace(t_end=span, transient=0.0)
-    first = spec.lines[0]
-    picks = sorted({0, len(first.values) // 2, len(first.values) - 1})
+    chains = spec.chains()
+    points = spec.independent_points() + [pt for ch in chains for pt in ch]
+    picks = sorted({0, len(points) // 2, len(points) - 1})
     costs = []
-    for k in picks:
-        r = simulate(spec.point_params(first, k), settings=settings,
-                     initial_state=spec.initial_state)
+    for i in picks:
+        name, k = points[i]
+        state, phi_mr0 = spec.start_state(name, k)
+        r = simulate(spec.point_params(name, k), settings=settings, initial_state=state,
+                     phi_mr0=phi_mr0)
         costs.append(r.wall_time / span)
     per_point = float(np.mean(costs)) * spec.settings.t_end
-    chain_points = [sum(len(ln.values) for ln in ch.lines)
-                    for ch in _chains(spec, {ln.name for ln in spec.lines})]
-    total = spec.n_points * per_point
-    longest = max(chain_points, default=0) * per_point
+    total = len(points) * per_point
+    longest = max((len(ch) for ch in chains), default=0) * per_point
     return max(total / n_jobs, longest)

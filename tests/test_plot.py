@@ -21,7 +21,7 @@ matplotlib.use("Agg")
 
 from matplotlib.figure import Figure  # noqa: E402
 
-from drillsweep import cli, cli_plot, plot
+from drillsweep import cli, cli_plot, options, plot
 from drillsweep.errors import InputError
 
 N_PER_LBF = 4.4482216152605
@@ -165,8 +165,8 @@ def attractors_file(tmp_path, traj_files):
 
 def run_plot(argv):
     """The plot subcommand through a parser built like cli.build_parser; (code, stderr-ish)."""
-    parser = cli._Parser(prog="drillsweep")
-    sub = parser.add_subparsers(dest="command", parser_class=cli._Parser)
+    parser = options.Parser(prog="drillsweep")
+    sub = parser.add_subparsers(dest="command", parser_class=options.Parser)
     cli_plot.add_commands(sub)
     args = parser.parse_args(["plot", *map(str, argv)])
     return args.func(args)

@@ -22,7 +22,7 @@ import test_reference_scipy as dop853
 import test_scenarios
 
 from drillsweep import _kernel as K
-from drillsweep import cli, derive, scenario, simulate
+from drillsweep import cli, derive, options, scenario, simulate
 from drillsweep.simulate import METHODS, Status, kernel_params
 
 S = 8   # stages
@@ -348,7 +348,7 @@ def test_auto_stays_explicit_when_not_stiff():
 
 
 def test_cli_method_names_are_the_simulate_table():
-    assert cli._methods() == tuple(METHODS)
+    assert options._methods() == tuple(METHODS)
 
 
 @pytest.mark.parametrize("method", ["rodas", "auto"])

@@ -1,0 +1,210 @@
+"""Which attractor each start reached: a catalogue of the attractors of a grid, and matching.
+
+Every point of a basins or fractions grid ends on some attractor; the point's record (flags,
+class, window extrema, last lobe passages) describes it. Two points reached the **same
+attractor** when
+
+1. their stick-slip and bit-bounce flags are equal, and both or neither are chaotic;
+2. their window extrema agree: ``d_obs = max(|dx_max| + |dx_min|) / (2 X),
+   (|dphidot_max| + |dphidot_min|) / (2 W)) <= MATCH_TOL``, with ``X`` the larger of the two x
+   ranges (at least :data:`X_FLOOR`) and ``W`` the larger of the two phidot ranges (at least
+   :data:`W_FLOOR`);
+3. their lobe passages agree: ``d_sec <= MATCH_TOL``, the symmetric mean nearest-neighbour
+   distance between the two sets of section points in (x / X, phi_dot / W), when both have at
+   least :data:`MIN_SECTIONS`.
+
+The catalogue is built in point order (C order of the grid): a point joins the first entry
+whose representative (the entry's first point) it matches, or opens a new entry. The result is
+a pure function of the records in grid order, so it is the same whatever ran the points.
+
+Along a parameter (``fractions``), each value's attractors are matched to the previous value's
+by the same test, closest first, each at most once (continuation in the sense of
+Attractors.jl's global continuation); an attractor not matched gets a new number.
+Failed points are labelled -1 and left out of the fractions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Largest normalised distance between two points on the same attractor.
+MATCH_TOL = 0.1
+#: Smallest x and phi_dot scales of the distance (below them differences are noise) [m], [rad/s].
+X_FLOOR = 1.0e-5
+W_FLOOR = 1.0e-2
+#: Section points both records need before the lobe passages are compared.
+MIN_SECTIONS = 4
+#: Attractors a file can catalogue.
+MAX_ATTRACTORS = 64
+#: Section points kept per catalogue entry.
+ENTRY_SECTIONS = 8
+CHAOTIC = "chaotic"
+
+
+@dataclass(frozen=True)
+class Records:
+    """The per-point variables the matching reads, flattened in grid order."""
+
+    ok: np.ndarray             # done and status 0
+    stick_slip: np.ndarray
+    bit_bounce: np.ndarray
+    chaotic: np.ndarray
+    kind: np.ndarray           # attractor_class codes
+    period: np.ndarray
+    x_max: np.ndarray
+    x_min: np.ndarray
+    pd_max: np.ndarray
+    pd_min: np.ndarray
+    sections: np.ndarray       # (n, K, 5): t, x, x_dot, theta, phi_dot (NaN-padded)
+
+    @classmethod
+    def from_group(cls, g) -> Records:
+        from .classify import CLASSES
+
+        def flat(name):
+            v = g[name][()]
+            return v.reshape(-1, *v.shape[2:]) if v.ndim > 2 else v.reshape(-1)
+
+        kind = flat("attractor_class")
+        return cls(ok=(flat("done") == 1) & (flat("status") == 0),
+                   stick_slip=flat("stick_slip"), bit_bounce=flat("bit_bounce"),
+                   chaotic=kind == CLASSES.index(CHAOTIC), kind=kind, period=flat("period"),
+                   x_max=flat("x_max"), x_min=flat("x_min"), pd_max=flat("phidot_max"),
+                   pd_min=flat("phidot_min"),
+                   sections=g["section_points"][()].reshape(-1, *g["section_points"].shape[-2:]))
+
+
+def distance(r: Records, a: int, b: int) -> float:
+    """The normalised distance between the attractors of points a and b (inf if they differ in
+    flags or chaoticity); see the module docstring."""
+    if (r.stick_slip[a] != r.stick_slip[b] or r.bit_bounce[a] != r.bit_bounce[b]
+            or r.chaotic[a] != r.chaotic[b]):
+        return np.inf
+    X = max(r.x_max[a] - r.x_min[a], r.x_max[b] - r.x_min[b], X_FLOOR)
+    W = max(r.pd_max[a] - r.pd_min[a], r.pd_max[b] - r.pd_min[b], W_FLOOR)
+    d = max((abs(r.x_max[a] - r.x_max[b]) + abs(r.x_min[a] - r.x_min[b])) / (2 * X),
+            (abs(r.pd_max[a] - r.pd_max[b]) + abs(r.pd_min[a] - r.pd_min[b])) / (2 * W))
+    pa, pb = _section_cloud(r, a, X, W), _section_cloud(r, b, X, W)
+    if len(pa) >= MIN_SECTIONS and len(pb) >= MIN_SECTIONS:
+        gap = np.max(np.abs(pa[:, None, :] - pb[None, :, :]), axis=2)   # L-infinity, scaled
+        d = max(d, gap.min(axis=1).mean(), gap.min(axis=0).mean())
+    return float(d)
+
+
+def _section_cloud(r: Records, i: int, X: float, W: float) -> np.ndarray:
+    s = r.sections[i]
+    s = s[np.isfinite(s[:, 0])]
+    return np.column_stack([s[:, 1] / X, s[:, 4] / W])
+
+
+@dataclass
+class Catalogue:
+    """The attractors found, each by its representative point, and every point's label."""
+
+    labels: np.ndarray                 # per point: entry number, -1 failed
+    representatives: list[int]         # per entry: flat index of its first point
+
+    def counts(self, points: np.ndarray | None = None) -> np.ndarray:
+        lab = self.labels if points is None else self.labels[points]
+        return np.bincount(lab[lab >= 0], minlength=len(self.representatives))
+
+
+def catalogue(r: Records, points: np.ndarray | None = None) -> Catalogue:
+    """Label the given points (all by default) in order against a catalogue built as they come."""
+    n = r.ok.shape[0]
+    points = np.arange(n) if points is None else points
+    labels = np.full(n, -1, dtype=np.int64)
+    reps: list[int] = []
+    for i in points:
+        if not r.ok[i]:
+            continue
+        for e, rep in enumerate(reps):
+            if distance(r, rep, i) <= MATCH_TOL:
+                labels[i] = e
+                break
+        else:
+            labels[i] = len(reps)
+            reps.append(int(i))
+    return Catalogue(labels, reps)
+
+
+def basins(r: Records) -> tuple[Catalogue, np.ndarray]:
+    """The catalogue of a basins grid and each attractor's basin fraction (of the good points)."""
+    cat = catalogue(r)
+    counts = cat.counts()
+    return cat, counts / max(int(r.ok.sum()), 1)
+
+
+def continued(r: Records, shape: tuple[int, int]) -> tuple[Catalogue, np.ndarray]:
+    """Attractors of a fractions grid (parameter x sample), numbered consistently along the
+    parameter. Returns the global catalogue (labels per point, a representative per attractor:
+    its first point) and the fractions, float[n_parameter, n_attractors]."""
+    n_par, n_smp = shape
+    labels = np.full(n_par * n_smp, -1, dtype=np.int64)
+    reps: list[int] = []
+    previous: dict[int, int] = {}          # global id -> representative at the previous value
+    for i in range(n_par):
+        local = catalogue(r, np.arange(i * n_smp, (i + 1) * n_smp))
+        pairs = sorted((distance(r, prev_rep, rep), gid, e)
+                       for e, rep in enumerate(local.representatives)
+                       for gid, prev_rep in previous.items())
+        assign: dict[int, int] = {}
+        taken: set[int] = set()
+        for d, gid, e in pairs:
+            if d <= MATCH_TOL and e not in assign and gid not in taken:
+                assign[e] = gid
+                taken.add(gid)
+        current: dict[int, int] = {}
+        for e, rep in enumerate(local.representatives):
+            if e not in assign:
+                assign[e] = len(reps)
+                reps.append(rep)
+            current[assign[e]] = rep
+        mine = local.labels[i * n_smp:(i + 1) * n_smp]
+        labels[i * n_smp:(i + 1) * n_smp] = [assign[e] if e >= 0 else -1 for e in mine]
+        previous = current
+    cat = Catalogue(labels, reps)
+    fractions = np.zeros((n_par, len(reps)))
+    for i in range(n_par):
+        lab = labels[i * n_smp:(i + 1) * n_smp]
+        good = lab[lab >= 0]
+        if good.size:
+            fractions[i] = np.bincount(good, minlength=len(reps)) / good.size
+    return cat, fractions
+
+
+def entries(r: Records, cat: Catalogue) -> dict[str, np.ndarray]:
+    """What the file keeps of each entry: its representative's class, flags, extrema and first
+    :data:`ENTRY_SECTIONS` section points, and how many points reached it."""
+    reps = np.asarray(cat.representatives, dtype=np.int64)
+    return {
+        "attractor_class": r.kind[reps], "stick_slip": r.stick_slip[reps],
+        "bit_bounce": r.bit_bounce[reps], "period": r.period[reps], "x_max": r.x_max[reps],
+        "x_min": r.x_min[reps], "phidot_max": r.pd_max[reps], "phidot_min": r.pd_min[reps],
+        "representative": reps, "points": cat.counts(),
+        "section_points": r.sections[reps][:, -ENTRY_SECTIONS:, :],
+    }
+
+
+def analyse(f) -> tuple[Catalogue, np.ndarray]:
+    """Catalogue the attractors of an open basins or fractions file whose points are all done,
+    and write the catalogue, the labels and the fractions into it (store.write_catalogue)."""
+    from .store import write_catalogue
+
+    kind = str(f.attrs["sweep"])
+    g = f[kind]
+    r = Records.from_group(g)
+    if kind == "basins":
+        cat, frac = basins(r)
+    else:
+        cat, frac = continued(r, g["done"].shape)
+    write_catalogue(f, kind, cat.labels, entries(r, cat), frac)
+    return cat, frac
+
+
+def attributes() -> dict[str, object]:
+    """How the points were matched (file attributes)."""
+    return {"match_tolerance": MATCH_TOL, "match_x_floor": X_FLOOR, "match_phidot_floor": W_FLOOR,
+            "match_min_sections": MIN_SECTIONS}

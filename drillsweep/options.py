@@ -1,0 +1,209 @@
+"""Options shared by every command family: value parsers, option builders, exit codes.
+
+Each ``cli_*`` module owns one family of commands and builds its parsers from these pieces;
+``cli.py`` only assembles the families into one parser. Nothing here imports numba or h5py, so
+``--help`` stays instant.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Callable
+
+from .errors import InputError
+
+EXIT_OK = 0
+EXIT_INPUT = 2
+EXIT_FAILED_POINTS = 3
+EXIT_INTERRUPTED = 130
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reports a usage mistake as an InputError (one line, exit 2)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        raise InputError(f"{self.prog}: {message}")
+
+
+# --- value parsers (argparse ``type=``); a bad value is reported as "argument --x: message" --------
+
+def argtype(fn: Callable[[str], object]) -> Callable[[str], object]:
+    """Let argparse show our message (it would replace a ValueError by 'invalid ... value')."""
+    def wrapped(text: str) -> object:
+        try:
+            return fn(text)
+        except InputError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    wrapped.__name__ = fn.__name__
+    return wrapped
+
+
+def _float(text: str, what: str = "number") -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"malformed {what} {text!r}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{what} must be finite, got {text!r}")
+    return value
+
+
+@argtype
+def positive_float(text: str) -> float:
+    value = _float(text)
+    if value <= 0:
+        raise InputError(f"expected a positive number, got {text!r}")
+    return value
+
+
+@argtype
+def non_negative_float(text: str) -> float:
+    value = _float(text)
+    if value < 0:
+        raise InputError(f"expected a non-negative number, got {text!r}")
+    return value
+
+
+@argtype
+def state_tuple(text: str) -> tuple[float, float, float, float]:
+    parts = text.split(",")
+    if len(parts) != 4:
+        raise InputError(f"--ic takes four comma-separated numbers X,XDOT,PHI,PHIDOT, got {text!r}")
+    return tuple(_float(p, "initial-state value") for p in parts)  # type: ignore[return-value]
+
+
+@argtype
+def assignment(text: str) -> tuple[str, float]:
+    if "=" not in text:
+        raise InputError(f"--set takes FIELD=VALUE in SI, got {text!r}")
+    name, _, value = text.partition("=")
+    return name.strip(), _float(value.strip(), f"value for {name.strip()}")
+
+
+# --- shared options ------------------------------------------------------------------------------
+
+def add_model_options(p: argparse.ArgumentParser, default_scenario: str | None,
+                      wob: bool = True, speed: bool = True) -> None:
+    """--scenario, --materials, --set, and a single --wob and --rpm / --omega if asked for."""
+    from .presets import SCENARIOS
+
+    if default_scenario is None:
+        p.add_argument("--scenario", required=True, metavar="NAME",
+                       help=f"parameter preset: {', '.join(SCENARIOS)}")
+    else:
+        p.add_argument("--scenario", default=default_scenario, metavar="NAME",
+                       help=f"parameter preset (default {default_scenario}): {', '.join(SCENARIOS)}")
+    p.add_argument("--materials", choices=("paper", "steel"), default=None,
+                   help="material set for rho, E, G (default: the preset's, 'paper'; MODEL-NOTES §1)")
+    p.add_argument("--set", dest="sets", action="append", default=[], type=assignment,
+                   metavar="FIELD=VALUE", help="override a parameter field in SI, e.g. --set l_dp=780")
+    if wob:
+        p.add_argument("--wob", default=None, metavar="FORCE",
+                       help="weight on bit: bare number in lbf, or with suffix lbf, kN, N")
+    if speed:
+        group = p.add_mutually_exclusive_group()
+        group.add_argument("--rpm", type=positive_float, default=None, help="rotary speed [RPM]")
+        group.add_argument("--omega", type=positive_float, default=None,
+                           help="rotary speed omega_mr [rad/s]")
+
+
+def model_changes(args: argparse.Namespace) -> dict[str, object]:
+    """Parameter changes from --set, --wob, --rpm/--omega and --materials, in SI."""
+    from .params import field_names
+    from .units import parse_force, rpm_to_rad_s
+
+    changes: dict[str, object] = {}
+    known = field_names() - {"materials"}
+    for name, value in args.sets:
+        if name not in known:
+            raise InputError(f"unknown parameter field {name!r} in --set "
+                             f"(known: {', '.join(sorted(known))})")
+        changes[name] = value
+    if getattr(args, "wob", None) is not None:
+        changes["F_b"] = parse_force(args.wob)
+    if getattr(args, "rpm", None) is not None:
+        changes["omega_mr"] = rpm_to_rad_s(args.rpm)
+    if getattr(args, "omega", None) is not None:
+        changes["omega_mr"] = args.omega
+    if args.materials is not None:
+        changes["materials"] = args.materials
+    return changes
+
+
+def add_integration_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--t-end", type=positive_float, default=None, metavar="S",
+                   help="simulated span [s] (default: the scenario's)")
+    p.add_argument("--transient", type=non_negative_float, default=None, metavar="S",
+                   help="discarded start [s]; analysis window is [transient, t_end]")
+    p.add_argument("--rtol", type=positive_float, default=None, help="relative tolerance (1e-8)")
+    p.add_argument("--atol", type=positive_float, default=None, help="absolute tolerance (1e-10)")
+    p.add_argument("--max-step", type=positive_float, default=None, metavar="S",
+                   help="largest step [s] (0.01)")
+    p.add_argument("--stick-threshold", type=positive_float, default=None, metavar="RAD_S",
+                   help="|phi_dot| below this counts as stuck [rad/s] (1e-3 = 10/eps)")
+    p.add_argument("--transition", choices=("printed", "continuous"), default=None,
+                   help="transition-band torque: Eq. 15 as printed, or continuous (MODEL-NOTES §3)")
+    p.add_argument("--classify", action="store_true", default=None,
+                   help="also classify the motion: lobe-passage section, Lyapunov exponent, "
+                        "periodic / quasi-periodic / chaotic / regular, settled or not")
+    p.add_argument("--settle", action="store_true", default=None,
+                   help="stop early once the lobe passages repeat (a periodic orbit); the "
+                        "window becomes whole periods there (docs/MODEL.md)")
+    p.add_argument("--method", choices=tuple(_methods()), default=None,
+                   help="stepper (default rkf45, the paper's; see the README for which to choose)")
+
+
+def _methods() -> tuple[str, ...]:
+    """The stepper names, without importing numba (``--help`` stays instant)."""
+    return ("rkf45", "rodas", "auto")
+
+
+def integration_changes(args: argparse.Namespace) -> dict[str, object]:
+    changes: dict[str, object] = {}
+    for name in ("t_end", "transient", "rtol", "atol", "max_step", "stick_threshold", "transition",
+                 "method", "classify", "settle"):
+        value = getattr(args, name, None)
+        if value is not None:
+            changes[name] = value
+    return changes
+
+
+def emit_json(obj: object) -> None:
+    from .provenance import _jsonable
+
+    print(json.dumps(_jsonable(obj), indent=2, allow_nan=False))
+
+
+@argtype
+def jobs_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise InputError(f"--jobs takes a positive integer, got {text!r}") from None
+    if n < 1:
+        raise InputError(f"--jobs must be at least 1, got {n}")
+    return n
+
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    """Options that change how a sweep runs, not what it computes (not part of the spec hash)."""
+    p.add_argument("--jobs", type=jobs_count, default=None, metavar="N",
+                   help="points computed at once: threads or worker processes (default: all cores)")
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument("--resume", action="store_true",
+                      help="continue an interrupted run of the same spec in --out")
+    mode.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.add_argument("--quiet", action="store_true", help="no progress bar; one summary line")
+    p.add_argument("--backend", choices=("threads", "local", "dask"), default="local",
+                   help="where points run: threads of this process (threads), worker processes "
+                        "on this machine through joblib's loky (local, the default) or a "
+                        "dask.distributed cluster (dask; needs pip install 'drillsweep[dask]')")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="dask scheduler address (default $DRILLSWEEP_SCHEDULER; without either, "
+                        "a LocalCluster of --jobs workers)")
+    p.add_argument("--shard", default=None, metavar="I/N",
+                   help="compute only share I of N into FILE.shard-I-of-N.h5 (followed lines "
+                        "whole, restarted points spread evenly); default from "
+                        "SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT when set")
