@@ -277,10 +277,19 @@ def cmd_attractors(args: argparse.Namespace) -> int:
 def cmd_merge(args: argparse.Namespace) -> int:
     from .store import merge_shards
 
-    summary = merge_shards(args.shards, args.out, overwrite=args.overwrite)
+    summary = merge_shards(args.shards, args.out, overwrite=args.overwrite,
+                           finish=_catalogue_if_grid)
     print(f"wrote {args.out}: {summary['points']} points from {summary['shards']} shards",
           file=sys.stderr)
     return EXIT_OK
+
+
+def _catalogue_if_grid(f) -> None:
+    """A merged basins or fractions file gets its catalogue (drillsweep.catalogue)."""
+    if str(f.attrs.get("sweep", "")) in ("basins", "fractions"):
+        from .catalogue import analyse
+
+        analyse(f)
 
 
 def cmd_info(args: argparse.Namespace) -> int:

@@ -521,8 +521,10 @@ def _class_counts(g: h5py.Group, done: np.ndarray) -> dict[str, object]:
                         for i, name in enumerate(CLASSES)}}
 
 
-def merge_shards(paths: list[str], out: str, overwrite: bool = False) -> dict[str, int]:
-    """Combine the shard files of one sweep into ``out``, whose data equal an unsharded run's.
+def merge_shards(paths: list[str], out: str, overwrite: bool = False, finish=None
+                 ) -> dict[str, int]:
+    """Combine the shard files of one sweep into ``out``, whose data equal an unsharded run's;
+    ``finish(f)`` completes the merged file before it is renamed into place (a catalogue).
 
     Refuses shards of different specs, a missing, repeated or extra shard index, a point done in
     two shards, and a point done in none (an unfinished shard: resume it first).
@@ -598,6 +600,8 @@ def merge_shards(paths: list[str], out: str, overwrite: bool = False) -> dict[st
 
             dst.attrs["history"] = (str(dst.attrs.get("history", "")) + f"\n{now_utc()} merged "
                                     f"{count} shards").strip()
+            if finish is not None:
+                finish(dst)
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)

@@ -21,7 +21,8 @@ from drillsweep import Params, Settings
 from drillsweep.cli import main
 
 #: Root attributes that legitimately differ between two runs of the same spec.
-RUN_ATTRS = {"created_utc", "command_line", "history", "git_commit", "platform"}
+RUN_ATTRS = {"created_utc", "command_line", "history", "git_commit", "platform",
+             "merged_from"}
 #: Per-point variables that differ between identical runs.
 TIMINGS = {"wall_time"}
 TWO_PI = 2.0 * math.pi
@@ -89,7 +90,7 @@ def _plain(v: object) -> object:
 def assert_same_results(a: Path, b: Path, ignore: set[str] = TIMINGS) -> None:
     """Same groups, same attributes (bar run metadata) and bitwise the same data but ``ignore``."""
     ra, rb = root_attrs(a), root_attrs(b)
-    assert ra.keys() == rb.keys()
+    assert ra.keys() - {"merged_from"} == rb.keys() - {"merged_from"}
     assert {k: v for k, v in ra.items() if k not in RUN_ATTRS} == \
            {k: v for k, v in rb.items() if k not in RUN_ATTRS}
     assert group_names(a) == group_names(b)
