@@ -2,13 +2,16 @@
 
     python -m drillsweep plot FILE.h5 [FILE.h5 ...] [--figure KIND] [--group G ...]
                               [--xlim A:B] [--all-peaks] [--overlay] [--rpm-axis]
+                              [--quantity regime|severity|attractor_class]
                               --out FIG.png|.pdf|.svg [--dpi N] [--overwrite]
 
 Without ``--figure`` the file's ``kind`` decides: trajectory -> scenario (Figs 2-8), length sweep
 -> length (Figs 9, 12-14), frequency sweep -> frequency (Fig 15), attractors file or two
 trajectory files -> attractors (Fig 11). ``enlargement`` (Fig 10) needs ``--xlim``. ``orbit``
 draws the section points of a sweep made with ``--classify`` (an orbit diagram), coloured by
-attractor class.
+attractor class. The grid files of ``map``, ``basins`` and ``fractions`` are drawn as the figure
+of the same name: the regime map (``--quantity severity`` or ``attractor_class`` colours it by
+those instead), the basins of attraction, the stacked attractor fractions.
 matplotlib is imported only when the command runs.
 """
 
@@ -24,7 +27,8 @@ from .errors import InputError
 #: Output formats the figure can be written in (by extension).
 FORMATS = ("png", "pdf", "svg")
 FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors",
-           "orbit")  # = plot.FIGURES
+           "orbit", "map", "basins", "fractions")  # = plot.FIGURES
+MAP_QUANTITIES = ("regime", "severity", "attractor_class")  # = plot.MAP_QUANTITIES
 
 
 def parse_range(text: str) -> tuple[float, float]:
@@ -87,7 +91,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from .plot import make_figure
 
     fig = make_figure(args.files, args.figure, groups=args.group, xlim=args.xlim,
-                      all_peaks=args.all_peaks, overlay=args.overlay, rpm_axis=args.rpm_axis)
+                      all_peaks=args.all_peaks, overlay=args.overlay, rpm_axis=args.rpm_axis,
+                      quantity=args.quantity)
     tmp = Path(f"{args.out}.tmp")
     try:
         fig.savefig(tmp, format=fmt, dpi=args.dpi)
@@ -108,7 +113,9 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                     "(Fig 15), attractors file or several trajectory files -> attractors "
                     "(Fig 11); enlargement (Fig 10) needs --xlim; orbit (an orbit diagram "
                     "of the section points, coloured by attractor class) needs a sweep made "
-                    "with --classify.")
+                    "with --classify. Grid files are drawn as the figure of their command: "
+                    "map (regime map in the WOB-RPM plane with severity contours), basins "
+                    "(basins of attraction), fractions (stacked attractor fractions).")
     p.add_argument("files", nargs="+", metavar="FILE.h5", help="drillsweep HDF5 file(s)")
     p.add_argument("--figure", choices=FIGURES, default=None,
                    help="figure kind (default: the natural one for the file)")
@@ -126,6 +133,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--rpm-axis", action="store_true",
                    help="frequency, orbit of a frequency sweep: add a secondary RPM axis on "
                         "top")
+    p.add_argument("--quantity", choices=MAP_QUANTITIES, default=None,
+                   help="map: colour the cells by regime (default), severity or attractor_class")
     p.add_argument("--out", required=True, metavar="FIG.png|.pdf|.svg",
                    help="output image; the format follows the extension")
     p.add_argument("--dpi", type=_dpi_arg, default=150.0, help="resolution of .png output (150)")

@@ -74,7 +74,8 @@ DOWN_STYLE = {"color": "tab:red", "linestyle": "--"}
 SURFACE_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 0.9}
 
 #: Figure kinds known to :func:`make_figure` and the ``plot`` subcommand.
-FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors", "orbit")
+FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors", "orbit", "map",
+           "basins", "fractions")
 
 #: One colour per attractor class, in drillsweep.classify.CLASSES order (Okabe & Ito's
 #: colour-blind-safe palette; "regular, not yet periodic" a lighter blue than periodic).
@@ -1397,6 +1398,615 @@ def figure_attractors(sources, groups: Sequence[str] | None = None, *, overlay: 
     return fig
 
 
+# --- grids: map, basins, fractions (drillsweep.grid) -------------------------------------------
+#
+# A grid file (``kind="sweep"``, ``sweep`` one of :data:`GRID_SWEEPS`) holds one 2-D group named
+# like its sweep; its two dimensions are the axes of ``axes_json`` (parameters, state components
+# or ``sample``), with ``wob_lbf`` / ``rpm`` beside ``F_b`` / ``omega_mr``. Basins and fractions
+# files add a ``catalogue`` group (drillsweep.catalogue), filled once every point is done.
+
+#: The ``sweep`` values of grid files, each drawn by the figure of the same name.
+GRID_SWEEPS = ("map", "basins", "fractions")
+#: Regime codes of a map (store.REGIME_MEANINGS without not_computed): name and colour. Stick-slip
+#: and bit-bounce take the colours of their markers in the sweep figures.
+REGIMES = (("normal", "#F3EDC8"), ("stick-slip", STICK_COLOR), ("bit-bounce", BOUNCE_COLOR),
+           ("stick-slip + bit-bounce", "tab:purple"))
+#: Cells without a result: failed (status > 0), not computed (done 0), not catalogued (label -2).
+NO_RESULT_STYLE = {
+    "failed": {"facecolor": "0.62", "edgecolor": "0.25", "hatch": "xxx", "label": "failed"},
+    "not_done": {"facecolor": "0.86", "edgecolor": "0.86", "hatch": "", "label": "not computed"},
+    "not_catalogued": {"facecolor": "0.75", "edgecolor": "0.4", "hatch": "...",
+                       "label": "not catalogued (catalogue full)"},
+}
+#: Severity levels contoured on maps (those inside the data's range are drawn).
+SEVERITY_LEVELS = (0.5, 1.0, 1.5, 2.0)
+#: Quantities a map can be coloured by.
+MAP_QUANTITIES = ("regime", "severity", "attractor_class")
+#: Axis dimension -> (factor SI -> plot units, label), for dimensions without a shown coordinate.
+GRID_LABEL = {
+    "x": (MM_PER_M, r"initial axial displacement $x(0)$ [mm]"),
+    "x_dot": (MM_PER_M, r"initial axial velocity $\dot x(0)$ [mm/s]"),
+    "phi": (1.0, r"initial bit angle $\phi(0)$ [rad]"),
+    "phi_dot": (1.0, r"initial bit speed $\dot\phi(0)$ [rad/s]"),
+    "l_dp": (1.0, COORD_LABEL["l_dp"]),
+    "omega_mr": (1.0, COORD_LABEL["omega_mr"]),
+    "F_b": (1.0e-3, r"weight on bit $F_b$ [kN]"),
+}
+#: Shown (auxiliary) coordinate -> label.
+SHOWN_LABEL = {"wob_lbf": "weight on bit WOB [lbf]", "rpm": r"rotary speed $\omega_{mr}$ [RPM]"}
+NOT_CATALOGUED = ("{path} is a {sweep} file whose attractors are not catalogued yet "
+                  "(resume it or merge its shards)")
+
+
+@dataclass(frozen=True)
+class GridAxis:
+    """One axis of a grid: its dimension (``F_b``, ``x``, ``sample``, ...) in SI and, for WOB and
+    rotary speed, the values in the unit typed (``wob_lbf`` [lbf], ``rpm``)."""
+
+    name: str                      # as typed: wob, rpm, x_dot, l_dp, sample, ...
+    dimension: str                 # the dimension scale
+    unit: str                      # SI unit of values
+    values: np.ndarray
+    long_name: str = ""
+    shown_name: str = ""
+    shown_values: np.ndarray | None = field(default=None, repr=False)
+
+    @property
+    def plot_values(self) -> np.ndarray:
+        """The values drawn: the shown coordinate if there is one, else SI (x, x_dot in mm)."""
+        if self.shown_values is not None:
+            return np.asarray(self.shown_values, dtype=float)
+        return np.asarray(self.values, dtype=float) * GRID_LABEL.get(self.dimension, (1.0,))[0]
+
+    @property
+    def label(self) -> str:
+        if self.shown_values is not None:
+            return SHOWN_LABEL.get(self.shown_name, self.shown_name)
+        if self.dimension in GRID_LABEL:
+            return GRID_LABEL[self.dimension][1]
+        return f"{self.long_name or self.dimension} {self.dimension} [{self.unit or '1'}]"
+
+    def text(self, value: float) -> str:
+        """'l_dp = 2700 m', 'rpm = 80'."""
+        if self.shown_values is not None:
+            return f"{value:g} {self.shown_name.replace('wob_', '')}".replace("rpm", "RPM")
+        return f"{self.dimension} = {value:g} {self.unit}"
+
+
+@dataclass(frozen=True)
+class AttractorCatalogue:
+    """The ``catalogue`` group of a basins or fractions file (drillsweep.catalogue).
+
+    ``n_attractors`` is how many attractors were found (-1: not catalogued yet; it may exceed the
+    catalogue's size, the rest being labelled -2); ``data`` holds the per-entry variables of the
+    first :attr:`n` entries; ``fraction`` is (n,) for basins or (parameter, n) for fractions.
+    """
+
+    n_attractors: int
+    data: dict = field(repr=False)
+    fraction: np.ndarray = field(repr=False)
+    class_names: tuple = CLASSES
+    size: int = 0
+
+    @property
+    def n(self) -> int:
+        """Entries held (and drawn)."""
+        return max(min(self.n_attractors, self.size), 0)
+
+    def describe(self, e: int) -> str:
+        """'chaotic, stick-slip + bit-bounce', 'periodic (period 2), normal'."""
+        code = int(self.data["attractor_class"][e])
+        name = self.class_names[code] if 0 <= code < len(self.class_names) else "?"
+        period = int(self.data["period"][e]) if "period" in self.data else 0
+        if name == "periodic" and period > 0:
+            name += f" (period {period})"
+        flags = [text for key, text in (("stick_slip", "stick-slip"), ("bit_bounce", "bit-bounce"))
+                 if int(self.data[key][e]) == 1]
+        return f"{name}, {' + '.join(flags) or 'normal'}"
+
+    def label(self, e: int, share: float | None = None) -> str:
+        """'A0: chaotic, stick-slip + bit-bounce' (+ ', 41 %' with a share)."""
+        text = f"A{e}: {self.describe(e)}"
+        return text if share is None else f"{text}, {100.0 * share:.0f} %"
+
+
+@dataclass(frozen=True)
+class GridData:
+    """A map, basins or fractions file: its root attributes, two axes, the per-point variables
+    (shape (n0, n1), SI) and, for basins and fractions, the attractor catalogue."""
+
+    path: str
+    attrs: dict
+    group: str
+    gattrs: dict
+    axes: tuple
+    data: dict = field(repr=False)
+    catalogue: AttractorCatalogue | None = None
+    class_names: tuple = CLASSES
+
+    @property
+    def sweep(self) -> str:
+        return str(self.attrs.get("sweep", ""))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return len(self.axes[0].values), len(self.axes[1].values)
+
+    @property
+    def params(self) -> dict:
+        return _json_attr(self.attrs, "params_json")
+
+    def var(self, name: str) -> np.ndarray:
+        if name not in self.data:
+            raise InputError(f"{_short(self.path)} group {self.group!r} has no variable {name!r}")
+        return self.data[name]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Points computed successfully: done == 1 and status == 0."""
+        return (self.var("done") == 1) & (self.var("status") == 0)
+
+    @property
+    def failed(self) -> np.ndarray:
+        return (self.var("done") == 1) & (self.var("status") > 0)
+
+    @property
+    def not_done(self) -> np.ndarray:
+        return self.var("done") != 1
+
+    @property
+    def analysed(self) -> bool:
+        """Whether the attractors are catalogued (basins and fractions files)."""
+        return (self.catalogue is not None and self.catalogue.n_attractors >= 0
+                and int(self.attrs.get("analysed", 0) or 0) == 1)
+
+    def require_catalogue(self) -> AttractorCatalogue:
+        if not self.analysed:
+            raise InputError(NOT_CATALOGUED.format(path=_short(self.path), sweep=self.sweep))
+        return self.catalogue
+
+
+def _meaning_names(ds) -> tuple[str, ...]:
+    """Class names of codes 0, 1, ... from flag_values / flag_meanings; a catalogue's
+    attractor_class carries only flag_meanings, starting at -1 with ``not_computed``."""
+    if "flag_values" in ds.attrs:
+        return _class_names(ds)
+    meanings = str(_plain(ds.attrs.get("flag_meanings", ""))).split()
+    if meanings and meanings[0] == "not_computed":
+        return tuple(meanings[1:])
+    return CLASSES
+
+
+def _aux_of(g, dimension: str) -> tuple[str, np.ndarray | None]:
+    """The auxiliary coordinate attached along ``dimension`` (wob_lbf, rpm), if any."""
+    for name in g:
+        ds = g[name]
+        if (not hasattr(ds, "shape") or ds.ndim != 1 or name == dimension
+                or ds.attrs.get("CLASS") is not None):
+            continue
+        scales = [s.name.rsplit("/", 1)[-1] for s in ds.dims[0].values()]
+        if dimension in scales:
+            return name, np.asarray(ds[()], dtype=float)
+    return "", None
+
+
+def read_grid(path: str | os.PathLike) -> GridData:
+    """Read a map, basins or fractions file (its grid group and catalogue) into memory.
+
+    Only the per-point scalars (shape (n0, n1)) are read, not the peaks or section points.
+    """
+    with _open(path) as f:
+        attrs = _attrs(f)
+        sweep = str(attrs.get("sweep", ""))
+        if attrs.get("kind") != "sweep" or sweep not in GRID_SWEEPS:
+            what = f"{sweep} sweep" if attrs.get("kind") == "sweep" else f"{attrs.get('kind')} file"
+            raise InputError(f"{path} is a {what}, not a map, basins or fractions grid")
+        names = _group_order(f)
+        group = sweep if sweep in f else (names[0] if names else "")
+        if not group or "axes_json" not in f[group].attrs:
+            raise InputError(f"{path} has no {sweep} group with axes_json")
+        g = f[group]
+        try:
+            specs = json.loads(str(_plain(g.attrs["axes_json"])))
+            axes = []
+            for a in specs:
+                scale = g[a["dimension"]]
+                aux, shown = _aux_of(g, a["dimension"])
+                axes.append(GridAxis(str(a["name"]), str(a["dimension"]), str(a.get("unit", "")),
+                                     np.asarray(scale[()], dtype=float),
+                                     str(_plain(scale.attrs.get("long_name", ""))), aux, shown))
+        except (ValueError, KeyError, TypeError) as exc:
+            raise InputError(f"{path}: malformed axes of group {group!r} ({exc})") from None
+        if len(axes) != 2:
+            raise InputError(f"{path}: group {group!r} has {len(axes)} axes, expected two")
+        shape = (axes[0].values.size, axes[1].values.size)
+        data = {k: g[k][()] for k in g if hasattr(g[k], "shape") and g[k].shape == shape}
+        classes = _meaning_names(g["attractor_class"]) if "attractor_class" in g else CLASSES
+        cat = None
+        if "catalogue" in f:
+            c = f["catalogue"]
+            size = int(c["attractor"].shape[0])
+            n_att = int(_plain(c.attrs.get("n_attractors", -1)))
+            n = max(min(n_att, size), 0)
+            entries = {k: c[k][()][:n] for k in c if hasattr(c[k], "shape") and c[k].ndim == 1
+                       and c[k].shape[0] == size and k != "attractor"}
+            fraction = np.asarray(c["fraction"][()], dtype=float)[..., :n]
+            names_c = (_meaning_names(c["attractor_class"]) if "attractor_class" in c
+                       else CLASSES)
+            cat = AttractorCatalogue(n_att, entries, fraction, names_c, size)
+        gattrs = _attrs(g)
+    return GridData(str(path), attrs, group, gattrs, tuple(axes), data, cat, classes)
+
+
+def _grid(source, sweep: str) -> GridData:
+    grid = source if isinstance(source, GridData) else read_grid(source)
+    if grid.sweep != sweep:
+        raise InputError(f"{_short(grid.path)} is a {grid.sweep} grid; the {sweep} figure needs "
+                         f"a {sweep} file (drillsweep {sweep})")
+    return grid
+
+
+#: Attractor colours: the dark then the light tab20 hues (no greys: grey means no result), then
+#: tab20b and tab20c by shade; :func:`attractor_colors`.
+def _palette() -> list[str]:
+    from matplotlib import colormaps
+    from matplotlib.colors import to_hex
+
+    t20 = [to_hex(c) for c in colormaps["tab20"].colors]
+    dark = [c for i, c in enumerate(t20[0::2]) if i != 7]
+    light = [c for i, c in enumerate(t20[1::2]) if i != 7]
+    b = [to_hex(c) for c in colormaps["tab20b"].colors]
+    c = [to_hex(c) for c in colormaps["tab20c"].colors][:16]
+    return (dark + light + [b[4 * h + s] for s in range(4) for h in range(5)]
+            + [c[4 * h + s] for s in range(4) for h in range(4)])
+
+
+def attractor_colors(n: int) -> list[str]:
+    """One distinct colour per catalogue entry 0 .. n-1, shared by the basins and fractions
+    figures: entry e takes the e-th colour of a fixed palette (tab10's hues without grey, their
+    light tab20 partners, then tab20b and tab20c), so the same number has the same colour in
+    every figure; beyond the palette's 54 colours, n evenly spaced hues."""
+    from matplotlib import colormaps
+    from matplotlib.colors import to_hex
+
+    palette = _palette()
+    if n <= len(palette):
+        return palette[:n]
+    return [to_hex(colormaps["hsv"](k / n)) for k in range(n)]
+
+
+def _edges(values: np.ndarray) -> np.ndarray:
+    """Cell edges around the values of an axis (midway between neighbours)."""
+    v = np.asarray(values, dtype=float)
+    left, right = _cell_edges(v)
+    return np.append(left, right[-1])
+
+
+def _grid_mesh(ax, grid: GridData, values: np.ndarray, show: np.ndarray, *, gid: str,
+               extra_bad: Mapping[str, np.ndarray] | None = None, **mesh_kw) -> dict:
+    """pcolormesh of ``values`` on the cell edges (x: second axis, y: first), cells outside
+    ``show`` left out; failed and not-computed cells (and ``extra_bad``: name -> mask) drawn
+    over them in the :data:`NO_RESULT_STYLE`. Sets the axis labels."""
+    from matplotlib.collections import PolyCollection
+
+    xe, ye = _edges(grid.axes[1].plot_values), _edges(grid.axes[0].plot_values)
+    out: dict = {}
+    out["mesh"] = ax.pcolormesh(xe, ye, np.ma.masked_where(~show, values), gid=gid, **mesh_kw)
+    bad = {"failed": grid.failed, "not_done": grid.not_done} | dict(extra_bad or {})
+    for name, mask in bad.items():
+        i, j = np.nonzero(mask)
+        if i.size == 0:
+            continue
+        verts = [[(xe[b], ye[a]), (xe[b + 1], ye[a]), (xe[b + 1], ye[a + 1]), (xe[b], ye[a + 1])]
+                 for a, b in zip(i, j)]
+        style = dict(NO_RESULT_STYLE[name])
+        out[name] = PolyCollection(verts, gid=name, linewidths=0.0, **style)
+        ax.add_collection(out[name], autolim=False)
+    ax.set_xlim(xe.min(), xe.max())
+    ax.set_ylim(ye.min(), ye.max())
+    ax.set_xlabel(grid.axes[1].label)
+    ax.set_ylabel(grid.axes[0].label)
+    return out
+
+
+def _no_result_handles(drawn: Mapping[str, object]) -> list:
+    from matplotlib.patches import Patch
+
+    return [Patch(**NO_RESULT_STYLE[k]) for k in NO_RESULT_STYLE if k in drawn]
+
+
+def plot_map(ax, grid: GridData, quantity: str = "regime", *, contours: bool = True) -> dict:
+    """A map's cells coloured by ``quantity``, with labelled severity contours.
+
+    ``"regime"``: the four :data:`REGIMES` colours (normal, stick-slip, bit-bounce, both);
+    ``"severity"``: (phidot_max - phidot_min) / (2 omega_mr) on viridis; ``"attractor_class"``:
+    the :data:`CLASS_COLORS`. Failed cells are hatched grey, cells not computed light grey.
+    ``contours``: severity contours at the :data:`SEVERITY_LEVELS` inside the data's range.
+
+    Returns:
+        ``{"mesh": QuadMesh, "severity": ContourSet or None, "handles": legend keys,
+        "failed"/"not_done": PolyCollection where present}``.
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    if quantity not in MAP_QUANTITIES:
+        raise InputError(f"unknown map quantity {quantity!r} (known: {', '.join(MAP_QUANTITIES)})")
+    ok = grid.ok
+    if quantity == "regime":
+        values = np.asarray(grid.var("regime"), dtype=int)
+        show = ok & (values >= 0) & (values < len(REGIMES))
+        cmap = ListedColormap([c for _, c in REGIMES])
+        norm = BoundaryNorm(np.arange(len(REGIMES) + 1) - 0.5, len(REGIMES))
+        out = _grid_mesh(ax, grid, values, show, gid="regime", cmap=cmap, norm=norm)
+        handles = [Patch(facecolor=c, edgecolor="0.5", linewidth=0.5, label=n)
+                   for n, c in REGIMES]
+    elif quantity == "attractor_class":
+        values = np.asarray(grid.var("attractor_class"), dtype=int)
+        names = list(grid.class_names)
+        show = ok & (values >= 0) & (values < len(names))
+        cmap = ListedColormap([class_color(n) for n in names])
+        norm = BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names))
+        out = _grid_mesh(ax, grid, values, show, gid="attractor_class", cmap=cmap, norm=norm)
+        present = [names[c] for c in sorted(set(values[show].tolist()))]
+        handles = [Patch(facecolor=class_color(n), edgecolor="none", label=n) for n in present]
+    else:
+        values = np.asarray(grid.var("severity"), dtype=float)
+        show = ok & np.isfinite(values)
+        out = _grid_mesh(ax, grid, values, show, gid="severity_mesh", cmap="viridis",
+                         vmin=0.0, vmax=max(float(np.nanmax(np.where(show, values, 0.0))), 1.0))
+        handles = []
+    out["severity"] = plot_severity_contours(ax, grid) if contours else None
+    if out["severity"] is not None:
+        from matplotlib.lines import Line2D
+
+        handles.append(Line2D([], [], color="black", linewidth=0.8,
+                              label="stick-slip severity (labelled)"))
+    out["handles"] = handles + _no_result_handles(out)
+    return out
+
+
+def plot_severity_contours(ax, grid: GridData, levels: Sequence[float] = SEVERITY_LEVELS):
+    """Labelled contours of a map's severity at the ``levels`` inside its range (over the good
+    points); None where there is none to draw (fewer than 2 x 2 points, or no level inside)."""
+    sev = np.where(grid.ok, np.asarray(grid.var("severity"), dtype=float), np.nan)
+    if min(grid.shape) < 2 or not np.isfinite(sev).any():
+        return None
+    lo, hi = float(np.nanmin(sev)), float(np.nanmax(sev))
+    inside = [lv for lv in levels if lo < lv < hi]
+    if not inside:
+        return None
+    cs = ax.contour(grid.axes[1].plot_values, grid.axes[0].plot_values,
+                    np.ma.masked_invalid(sev), levels=inside, colors="black", linewidths=0.8)
+    cs.set_gid("severity")
+    ax.clabel(cs, fmt="%g", fontsize="x-small", inline=True)
+    return cs
+
+
+def plot_basins(ax, grid: GridData, *, zero_marker: bool = True) -> dict:
+    """The basin map: each start's cell in the colour of the attractor it reached
+    (:func:`attractor_colors`), failed starts hatched grey, uncatalogued ones dotted; a star at
+    the zero initial state when it lies inside the grid.
+
+    Returns:
+        ``{"mesh": QuadMesh, "handles": legend keys, "zero_start": Line2D or None, ...}``.
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    cat = grid.require_catalogue()
+    labels = np.asarray(grid.var("attractor"), dtype=int)
+    n = cat.n
+    colors = attractor_colors(max(n, 1))
+    show = grid.ok & (labels >= 0) & (labels < n)
+    out = _grid_mesh(ax, grid, labels, show, gid="attractor", cmap=ListedColormap(colors),
+                     norm=BoundaryNorm(np.arange(len(colors) + 1) - 0.5, len(colors)),
+                     extra_bad={"not_catalogued": grid.ok & (labels == -2)})
+    share = np.ravel(cat.fraction)
+    out["handles"] = [Patch(facecolor=colors[e], edgecolor="none",
+                            label=cat.label(e, float(share[e]) if e < share.size else None))
+                      for e in range(n)] + _no_result_handles(out)
+    out["zero_start"] = None
+    if zero_marker and _zero_start_inside(grid):
+        (out["zero_start"],) = ax.plot([0.0], [0.0], linestyle="none", marker="*",
+                                       markersize=11, markerfacecolor="white",
+                                       markeredgecolor="black", markeredgewidth=0.9,
+                                       gid="zero_start", label="zero initial state", zorder=6)
+        out["handles"].append(out["zero_start"])
+    return out
+
+
+def _zero_start_inside(grid: GridData) -> bool:
+    """Whether the zero state is a point of the basins plane: the components that are not axes
+    start at 0, and 0 lies within both axes' cells."""
+    from .grid import STATE_COMPONENTS
+
+    state = [float(v) for v in np.ravel(grid.attrs.get("initial_state", [0.0] * 4))]
+    dims = [ax.dimension for ax in grid.axes]
+    if len(state) != 4 or any(state[c] != 0.0 for c, comp in enumerate(STATE_COMPONENTS)
+                              if comp not in dims):
+        return False
+    for ax in grid.axes:
+        e = _edges(ax.plot_values)
+        if not e.min() <= 0.0 <= e.max():
+            return False
+    return True
+
+
+def plot_fractions(ax, grid: GridData) -> dict:
+    """Stacked bands of each attractor's fraction of the random starts against the parameter,
+    one colour per attractor (:func:`attractor_colors`), y from 0 to 1. Parameter values with
+    no good start get a grey band.
+
+    Returns:
+        ``{"bands": [PolyCollection per attractor], "x": parameter values drawn,
+        "fraction": (n_values, n_attractors), "handles": legend keys, "no_result": [...]}``.
+    """
+    from matplotlib.patches import Patch
+
+    cat = grid.require_catalogue()
+    axis = grid.axes[0]
+    x = axis.plot_values
+    frac = np.nan_to_num(np.asarray(cat.fraction, dtype=float).reshape(x.size, -1), nan=0.0)
+    order = np.argsort(x, kind="stable")
+    n = cat.n
+    colors = attractor_colors(max(n, 1))
+    out: dict = {"x": x[order], "fraction": frac[order], "no_result": []}
+    if n:
+        out["bands"] = ax.stackplot(x[order], frac[order].T, colors=colors[:n],
+                                    labels=[cat.label(e) for e in range(n)], linewidth=0.0)
+        for e, band in enumerate(out["bands"]):
+            band.set_gid(f"fraction_A{e}")
+    else:
+        out["bands"] = []
+    good = grid.ok.any(axis=1)
+    edges = _edges(x)
+    for i in np.flatnonzero(~good):
+        lo, hi = sorted((edges[i], edges[i + 1]))
+        out["no_result"].append(ax.axvspan(lo, hi, gid="no_result", **{
+            k: v for k, v in NO_RESULT_STYLE["failed"].items() if k != "label"}))
+    ax.set_ylim(0.0, 1.0)
+    ax.set_xlim(float(x.min()), float(x.max())) if x.size > 1 else None
+    ax.set_xlabel(axis.label)
+    ax.set_ylabel("fraction of the random starts")
+    out["handles"] = [Patch(facecolor=colors[e], edgecolor="none", label=cat.label(e))
+                      for e in range(n)]
+    if out["no_result"]:
+        out["handles"].append(Patch(facecolor=NO_RESULT_STYLE["failed"]["facecolor"],
+                                    edgecolor=NO_RESULT_STYLE["failed"]["edgecolor"],
+                                    hatch=NO_RESULT_STYLE["failed"]["hatch"],
+                                    label="no good start"))
+    return out
+
+
+def _grid_title(grid: GridData, what: str) -> str:
+    """'<what>, scenario frequency-sweep, l_dp = 4000 m' (the fixed parameters that are not axes)."""
+    p = grid.params
+    dims = {ax.dimension for ax in grid.axes}
+    parts = [f"scenario {grid.attrs.get('scenario') or '?'}"]
+    if "F_b" in p and "F_b" not in dims:
+        parts.append(f"WOB {p['F_b'] / N_PER_LBF:,.0f} lbf")
+    if "omega_mr" in p and "omega_mr" not in dims:
+        parts.append(f"$\\omega_{{mr}}$ = {p['omega_mr']:.4g} rad/s")
+    if "l_dp" in p and "l_dp" not in dims:
+        parts.append(f"$l_{{dp}}$ = {p['l_dp']:g} m")
+    return f"{what}, " + ", ".join(parts)
+
+
+def grid_footer(grid: GridData) -> list[str]:
+    a = grid.attrs
+    n0, n1 = grid.shape
+    counts = f"{int(grid.ok.sum())} of {n0 * n1} points computed"
+    if grid.failed.any():
+        counts += f", {int(grid.failed.sum())} failed"
+    if grid.not_done.any():
+        counts += f", {int(grid.not_done.sum())} not computed"
+    parts = [_short(grid.path), f"{grid.sweep} grid {n0} x {n1} ({grid.axes[0].name} x "
+             f"{grid.axes[1].name})", f"materials {a.get('materials', '?')}", _window_text(a),
+             _tolerance_text(a), counts]
+    if grid.analysed:
+        parts.append(f"{grid.catalogue.n_attractors} attractor(s) catalogued, matching "
+                     f"tolerance {float(a.get('match_tolerance', math.nan)):g}")
+    return parts
+
+
+def _side_legend(fig, handles: list, title: str = "", per_column: int = 18):
+    """The key on the right of the panel, in as many columns as it needs."""
+    if not handles:
+        return None
+    leg = fig.legend(handles=handles, loc="outside right upper", frameon=False,
+                     fontsize="small", ncols=max(1, math.ceil(len(handles) / per_column)),
+                     title=title or None, title_fontsize="small", alignment="left")
+    leg.set_gid("grid_legend")
+    return leg
+
+
+def figure_map(source, *, quantity: str = "regime", fig=None):
+    """The regime map of a ``map`` file: WOB (y) against rotary speed (x), or any two parameters
+    (y: the first axis, x: the second), in the unit typed (lbf, RPM) where the file has it.
+
+    Cells are coloured by ``quantity``: ``"regime"`` (normal / stick-slip / bit-bounce / both,
+    :data:`REGIMES`), ``"severity"`` (with a colour bar) or ``"attractor_class"``; failed points
+    are hatched grey, points not computed light grey; labelled contours of the stick-slip
+    severity (phidot_max - phidot_min) / (2 omega_mr) at 0.5, 1, 1.5, 2 where present.
+
+    Args:
+        source: a map file path or :class:`GridData` (:func:`read_grid`).
+    """
+    grid = _grid(source, "map")
+    if quantity not in MAP_QUANTITIES:
+        raise InputError(f"unknown map quantity {quantity!r} (known: {', '.join(MAP_QUANTITIES)})")
+    fig = _new_figure(fig, (9.0, 6.0))
+    ax = fig.add_subplot()
+    drawn = plot_map(ax, grid, quantity)
+    what = {"regime": "Regime map", "severity": "Stick-slip severity map",
+            "attractor_class": "Attractor classes"}[quantity]
+    ax.set_title(_grid_title(grid, what), loc="left", fontsize="medium")
+    if quantity == "severity":
+        cb = fig.colorbar(drawn["mesh"], ax=ax)
+        cb.set_label(r"stick-slip severity $(\dot\phi_{max}-\dot\phi_{min})/(2\omega_{mr})$")
+    _side_legend(fig, drawn["handles"], "regime" if quantity == "regime" else "")
+    _add_footer(fig, grid_footer(grid))
+    return fig
+
+
+def figure_basins(source, *, fig=None):
+    """The basins of attraction of a ``basins`` file: each start of the grid of two initial-state
+    components coloured by the attractor it reached (one colour per catalogue entry, the key
+    'A0: chaotic, stick-slip + bit-bounce, 41 %' giving each entry's class, flags and basin
+    fraction); failed starts hatched grey; a star at the zero initial state if inside the grid.
+
+    Args:
+        source: a basins file path or :class:`GridData` (:func:`read_grid`), catalogued.
+    """
+    grid = _grid(source, "basins")
+    grid.require_catalogue()
+    fig = _new_figure(fig, (10.0, 6.0))
+    ax = fig.add_subplot()
+    drawn = plot_basins(ax, grid)
+    ax.set_title(_grid_title(grid, "Basins of attraction"), loc="left", fontsize="medium")
+    _side_legend(fig, drawn["handles"], "attractor: class, flags, basin fraction")
+    footer = grid_footer(grid)
+    footer.insert(-1, _other_components(grid))
+    _add_footer(fig, footer)
+    return fig
+
+
+def _other_components(grid: GridData) -> str:
+    """'phi(0) = 0 rad, phi_dot(0) = 0 rad/s at every start': the components that are not axes."""
+    from .grid import STATE_COMPONENTS, STATE_UNITS
+
+    state = [float(v) for v in np.ravel(grid.attrs.get("initial_state", []))]
+    dims = {ax.dimension for ax in grid.axes}
+    if len(state) != 4:
+        return ""
+    parts = [f"{c}(0) = {v:g} {STATE_UNITS[c]}" for c, v in zip(STATE_COMPONENTS, state)
+             if c not in dims]
+    return ", ".join(parts) + " at every start"
+
+
+def figure_fractions(source, *, fig=None):
+    """The attractor fractions of a ``fractions`` file: stacked bands of each catalogued
+    attractor's share of the random starts against the parameter, in the colours of
+    :func:`attractor_colors` (as in the basins figure), y from 0 to 1.
+
+    Args:
+        source: a fractions file path or :class:`GridData` (:func:`read_grid`), catalogued.
+    """
+    grid = _grid(source, "fractions")
+    grid.require_catalogue()
+    fig = _new_figure(fig, (10.0, 5.5))
+    ax = fig.add_subplot()
+    drawn = plot_fractions(ax, grid)
+    ax.set_title(_grid_title(grid, "Attractor fractions"), loc="left", fontsize="medium")
+    _side_legend(fig, drawn["handles"], "attractor: class, flags")
+    footer = grid_footer(grid)
+    footer.insert(-1, f"{grid.shape[1]} random starts per value (seed "
+                      f"{grid.attrs.get('seed', '?')}), the same at every value")
+    _add_footer(fig, footer)
+    return fig
+
+
 def natural_figure(kind: str, sweep: str = "") -> str:
     """The figure kind a file of this ``kind`` (and ``sweep``) is drawn as by default."""
     if kind == "trajectory":
@@ -1404,15 +2014,17 @@ def natural_figure(kind: str, sweep: str = "") -> str:
     if kind == "attractors":
         return "attractors"
     if kind == "sweep":
-        if sweep in ("length", "frequency"):
+        if sweep in ("length", "frequency") or sweep in GRID_SWEEPS:
             return sweep
-        raise InputError(f"sweep file with unknown sweep={sweep!r} (expected length or frequency)")
+        raise InputError(f"sweep file with unknown sweep={sweep!r} (expected length, frequency, "
+                         f"{', '.join(GRID_SWEEPS)})")
     raise InputError(f"no figure for a file of kind {kind!r}")
 
 
 def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *,
                 groups: Sequence[str] | None = None, xlim: tuple[float, float] | None = None,
-                all_peaks: bool = False, overlay: bool = False, rpm_axis: bool = False, fig=None):
+                all_peaks: bool = False, overlay: bool = False, rpm_axis: bool = False,
+                quantity: str | None = None, fig=None):
     """Dispatch used by the CLI: check the files fit the figure kind and draw it.
 
     ``figure=None`` picks the natural figure of the file(s) (:func:`natural_figure`); two or more
@@ -1433,11 +2045,13 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
             figure = natural_figure(*kinds[0])
     if figure not in FIGURES:
         raise InputError(f"unknown figure {figure!r} (known: {', '.join(FIGURES)})")
-    applies = {"xlim": figure != "attractors", "all_peaks": figure in ("length", "enlargement",
-                                                                       "frequency"),
-               "overlay": figure == "attractors", "rpm_axis": figure in ("frequency", "orbit")}
+    grid = figure in GRID_SWEEPS
+    applies = {"xlim": figure != "attractors" and not grid,
+               "all_peaks": figure in ("length", "enlargement", "frequency"),
+               "overlay": figure == "attractors", "rpm_axis": figure in ("frequency", "orbit"),
+               "group": not grid, "quantity": figure == "map"}
     given = {"xlim": xlim is not None, "all_peaks": all_peaks, "overlay": overlay,
-             "rpm_axis": rpm_axis}
+             "rpm_axis": rpm_axis, "group": bool(groups), "quantity": quantity is not None}
     for option, used in given.items():
         if used and not applies[option]:
             raise InputError(f"--{option.replace('_', '-')} does not apply to the {figure} figure")
@@ -1459,8 +2073,19 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
                 raise InputError(f"{path} holds several runs; pick one with --group")
             return figure_scenario(path, groups[0], tlim=xlim, fig=fig)
         raise InputError(f"the scenario figure needs a trajectory file; {path} is a {kind} file")
+    if grid:
+        if kind != "sweep" or sweep != figure:
+            what = f"{sweep} sweep" if kind == "sweep" else f"{kind} file"
+            raise InputError(f"the {figure} figure needs a {figure} file (drillsweep {figure}); "
+                             f"{path} is a {what}")
+        if figure == "map":
+            return figure_map(path, quantity=quantity or "regime", fig=fig)
+        return (figure_basins if figure == "basins" else figure_fractions)(path, fig=fig)
     if kind != "sweep":
         raise InputError(f"the {figure} figure needs a sweep file; {path} is a {kind} file")
+    if sweep in GRID_SWEEPS:
+        raise InputError(f"the {figure} figure needs a length or frequency sweep; {path} is a "
+                         f"{sweep} grid (draw it with --figure {sweep})")
     if figure in ("length", "enlargement") and sweep != "length":
         raise InputError(f"the {figure} figure needs a length sweep; {path} is a {sweep} sweep")
     if figure == "frequency" and sweep != "frequency":
