@@ -1910,13 +1910,15 @@ def grid_footer(grid: GridData) -> list[str]:
     return parts
 
 
-def _side_legend(fig, handles: list, title: str = "", per_column: int = 18):
-    """The key on the right of the panel, in as many columns as it needs."""
+def _side_legend(ax, handles: list, title: str = "", per_column: int = 26):
+    """The key to the right of the panel (the layout engine keeps room for it), in as many
+    columns as it needs."""
     if not handles:
         return None
-    leg = fig.legend(handles=handles, loc="outside right upper", frameon=False,
-                     fontsize="small", ncols=max(1, math.ceil(len(handles) / per_column)),
-                     title=title or None, title_fontsize="small", alignment="left")
+    leg = ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                    borderaxespad=0.0, frameon=False, fontsize="small",
+                    ncols=max(1, math.ceil(len(handles) / per_column)), title=title or None,
+                    title_fontsize="small", alignment="left")
     leg.set_gid("grid_legend")
     return leg
 
@@ -1941,11 +1943,15 @@ def figure_map(source, *, quantity: str = "regime", fig=None):
     drawn = plot_map(ax, grid, quantity)
     what = {"regime": "Regime map", "severity": "Stick-slip severity map",
             "attractor_class": "Attractor classes"}[quantity]
-    ax.set_title(_grid_title(grid, what), loc="left", fontsize="medium")
+    fig.suptitle(_grid_title(grid, what), fontsize="large")
     if quantity == "severity":
         cb = fig.colorbar(drawn["mesh"], ax=ax)
         cb.set_label(r"stick-slip severity $(\dot\phi_{max}-\dot\phi_{min})/(2\omega_{mr})$")
-    _side_legend(fig, drawn["handles"], "regime" if quantity == "regime" else "")
+        if drawn["handles"]:
+            ax.legend(handles=drawn["handles"], loc="best", fontsize="small",
+                      framealpha=0.85).set_gid("grid_legend")
+    else:
+        _side_legend(ax, drawn["handles"], "regime" if quantity == "regime" else "class")
     _add_footer(fig, grid_footer(grid))
     return fig
 
@@ -1964,8 +1970,8 @@ def figure_basins(source, *, fig=None):
     fig = _new_figure(fig, (10.0, 6.0))
     ax = fig.add_subplot()
     drawn = plot_basins(ax, grid)
-    ax.set_title(_grid_title(grid, "Basins of attraction"), loc="left", fontsize="medium")
-    _side_legend(fig, drawn["handles"], "attractor: class, flags, basin fraction")
+    fig.suptitle(_grid_title(grid, "Basins of attraction"), fontsize="large")
+    _side_legend(ax, drawn["handles"], "attractor: class, flags, basin fraction")
     footer = grid_footer(grid)
     footer.insert(-1, _other_components(grid))
     _add_footer(fig, footer)
@@ -1998,8 +2004,8 @@ def figure_fractions(source, *, fig=None):
     fig = _new_figure(fig, (10.0, 5.5))
     ax = fig.add_subplot()
     drawn = plot_fractions(ax, grid)
-    ax.set_title(_grid_title(grid, "Attractor fractions"), loc="left", fontsize="medium")
-    _side_legend(fig, drawn["handles"], "attractor: class, flags")
+    fig.suptitle(_grid_title(grid, "Attractor fractions"), fontsize="large")
+    _side_legend(ax, drawn["handles"], "attractor: class, flags")
     footer = grid_footer(grid)
     footer.insert(-1, f"{grid.shape[1]} random starts per value (seed "
                       f"{grid.attrs.get('seed', '?')}), the same at every value")
