@@ -3,10 +3,11 @@
 Three layers, so that a notebook can take any of them:
 
 * readers (h5py, SI, no matplotlib): :func:`read_trajectory`, :func:`read_sweep`,
-  :func:`read_runs`;
+  :func:`read_runs`, :func:`read_grid` (map, basins and fractions files);
 * Axes-level functions that draw on an ``Axes`` they are given and return what they drew:
   :func:`plot_phase_portrait`, :func:`plot_time_history`, :func:`plot_sweep_line`,
-  :func:`plot_regime_markers`, :func:`plot_orbit`, :func:`plot_class_strip`;
+  :func:`plot_regime_markers`, :func:`plot_orbit`, :func:`plot_class_strip`, and for grids
+  :func:`plot_map`, :func:`plot_severity_contours`, :func:`plot_basins`, :func:`plot_fractions`;
 * one ``figure_*`` function per figure kind, which makes a :class:`matplotlib.figure.Figure`
   (or fills one passed as ``fig=``), lays out the panels and adds a footer naming the file, the
   material set, the span and the discarded transient:
@@ -20,6 +21,9 @@ Three layers, so that a notebook can take any of them:
   figure_attractors       Fig 11                attractors file, or several trajectories
   figure_frequency        Fig 15                sweep, ``sweep="frequency"``
   figure_orbit            (orbit diagram)       sweep made with ``--classify``
+  figure_map              (regime map)          grid, ``sweep="map"``
+  figure_basins           (basins)              grid, ``sweep="basins"``, catalogued
+  figure_fractions        (fractions)           grid, ``sweep="fractions"``, catalogued
   ======================  ====================  ======================================
 
 Conventions (the paper's look): stick-slip is an open green circle and bit-bounce a small blue
@@ -36,6 +40,14 @@ enlargement and frequency figures get a thin strip above each panel, one cell pe
 by class (:data:`CLASS_COLORS`, colour-blind safe, in drillsweep.classify.CLASSES order; two
 strips, increasing speed below decreasing, in frequency panels), and ``figure_orbit`` draws the
 stored lobe-passage section points of every value (ChaosTools' orbit diagram) in those colours.
+
+Grid files (``map``, ``basins``, ``fractions`` commands) are drawn cell by cell with
+``pcolormesh`` on cell edges midway between the grid values: x is the second axis, y the first,
+in the unit typed where the file keeps it (``wob_lbf`` [lbf], ``rpm``). A map's regimes take four
+colours (:data:`REGIMES`; stick-slip and bit-bounce those of the sweep markers) under labelled
+severity contours; basins and fractions give each catalogued attractor one colour
+(:func:`attractor_colors`, the same number the same colour in both). Failed cells are hatched
+grey, cells not computed light grey (grey is never an attractor's colour).
 
 Units on the axes: x in mm, x_dot in mm/s, l_dp in m, angles in rad, phi_dot and omega_mr in
 rad/s (an RPM axis on top is optional). Files are SI; the conversions happen only here.
@@ -1761,7 +1773,7 @@ def plot_map(ax, grid: GridData, quantity: str = "regime", *, contours: bool = T
         from matplotlib.lines import Line2D
 
         handles.append(Line2D([], [], color="black", linewidth=0.8,
-                              label="stick-slip severity (labelled)"))
+                              label="severity contours (levels on the lines)"))
     out["handles"] = handles + _no_result_handles(out)
     return out
 

@@ -12,20 +12,18 @@ import json
 import shutil
 
 import h5py
+import matplotlib
 import numpy as np
 import pytest
 
-import matplotlib  # noqa: E402
-
 matplotlib.use("Agg")
 
-from matplotlib.colors import to_rgba  # noqa: E402
+from matplotlib.colors import to_rgba
+from test_plot import assert_png, expect_error, run_plot
 
 from drillsweep import cli, cli_plot, plot
 from drillsweep.classify import CLASSES
 from drillsweep.errors import InputError
-
-from test_plot import assert_png, expect_error, run_plot
 
 SPAN = ["--t-end", "30", "--transient", "20", "--quiet"]
 
