@@ -1878,7 +1878,8 @@ def plot_fractions(ax, grid: GridData) -> dict:
         out["no_result"].append(ax.axvspan(lo, hi, gid="no_result", **{
             k: v for k, v in NO_RESULT_STYLE["failed"].items() if k != "label"}))
     ax.set_ylim(0.0, 1.0)
-    ax.set_xlim(float(x.min()), float(x.max())) if x.size > 1 else None
+    if x.size > 1:
+        ax.set_xlim(float(x.min()), float(x.max()))
     ax.set_xlabel(axis.label)
     ax.set_ylabel("fraction of the random starts")
     out["handles"] = [Patch(facecolor=colors[e], edgecolor="none", label=cat.label(e))
