@@ -14,7 +14,9 @@ writing) and the CPU time of the process and its children. Configurations:
 
 * **recommended**: ``--method auto --backend threads`` (README, "Speed");
 * **rkf45-threads**: ``--method rkf45 --backend threads`` (the paper's stepper, same backend);
-* **rkf45-loky**: ``--method rkf45`` on the default backend (today's defaults).
+* **auto-rtol1e-6**: the recommended settings at a looser tolerance (what 100x less accuracy buys);
+* **rkf45-loky**: ``--method rkf45`` on the default backend (today's defaults; the reference the
+  others are compared with).
 
 The maps of the configurations are compared point by point (regime and class agreement). A full
 run writes the ``## Maps`` section of benchmarks/RESULTS.md (other sections are kept); a smaller
@@ -42,6 +44,7 @@ SECTION = "Maps"
 CONFIGS = {
     "recommended": ["--method", "auto", "--backend", "threads"],
     "rkf45-threads": ["--method", "rkf45", "--backend", "threads"],
+    "auto-rtol1e-6": ["--method", "auto", "--backend", "threads", "--rtol", "1e-6"],
     "rkf45-loky": ["--method", "rkf45", "--backend", "local"],
 }
 TARGET_S = 180.0

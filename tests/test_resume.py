@@ -154,7 +154,10 @@ def test_ctrl_c_or_sigterm_stops_the_sweep_and_resume_completes_it(backend, sig,
     run = [*SPEC, "--jobs", "2", "--backend", backend]
     seen, code, stderr = kill_midway(run, out, tmp_path, sig=sig)
     assert code == 130, stderr
-    lines = stderr.strip().splitlines()
+    # loky's resource tracker, a separate process of the group, may print its own warning about
+    # the workers' semaphores after drillsweep's line; that is loky's, not drillsweep's output
+    lines = [ln for ln in stderr.strip().splitlines()
+             if "resource_tracker" not in ln and not ln.startswith(" ")]
     assert lines[-1] == f"error: interrupted; finished points are in {out}; continue with --resume"
     assert "Traceback" not in stderr
     if backend == "threads":         # (loky may add its own lines about its workers)
