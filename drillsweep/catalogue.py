@@ -1,17 +1,23 @@
 """Which attractor each start reached: a catalogue of the attractors of a grid, and matching.
 
 Every point of a basins or fractions grid ends on some attractor; the point's record (flags,
-class, window extrema, last lobe passages) describes it. Two points reached the **same
-attractor** when
+class, window extrema, last lobe passages) describes it. How sharply it does depends on the
+attractor: a regular (periodic, converging) motion has the same extrema and lobe passages from
+any start, while a chaotic one sampled over a 100 s window shows extrema that vary from sample to
+sample by tens of percent, may stick only now and then, and is sometimes labelled unclassified or
+regular by the window's tests (docs/MODEL.md). So two points reached the **same attractor** when
 
-1. their stick-slip and bit-bounce flags are equal, and both or neither are chaotic;
-2. their window extrema agree: ``d_obs = max(|dx_max| + |dx_min|) / (2 X),
-   (|dphidot_max| + |dphidot_min|) / (2 W)) <= MATCH_TOL``, with ``X`` the larger of the two x
-   ranges (at least :data:`X_FLOOR`) and ``W`` the larger of the two phidot ranges (at least
-   :data:`W_FLOOR`);
-3. their lobe passages agree: ``d_sec <= MATCH_TOL``, the symmetric mean nearest-neighbour
-   distance between the two sets of section points in (x / X, phi_dot / W), when both have at
-   least :data:`MIN_SECTIONS`.
+1. their bit-bounce flags are equal;
+2. if both are regular (periodic, quasi-periodic or regular): their stick-slip flags are equal,
+   their window extrema agree to :data:`MATCH_TOL` and their lobe passages too (below);
+   if one is chaotic: the other is chaotic or unclassified and their extrema agree to the looser
+   :data:`MATCH_TOL_CHAOTIC` (a chaotic attractor's stick-slip is intermittent: not compared);
+   if one is unclassified and the other regular: as two regular points;
+3. extrema: ``max((|dx_max| + |dx_min|) / (2 X), (|dphidot_max| + |dphidot_min|) / (2 W))``,
+   with ``X`` the larger of the two x ranges (at least :data:`X_FLOOR`) and ``W`` the larger of
+   the two phidot ranges (at least :data:`W_FLOOR`);
+4. lobe passages (regular pairs with at least :data:`MIN_SECTIONS` each): the symmetric mean
+   nearest-neighbour distance between the two sets of section points in (x / X, phi_dot / W).
 
 The catalogue is built in point order (C order of the grid): a point joins the first entry
 whose representative (the entry's first point) it matches, or opens a new entry. The result is
@@ -29,8 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Largest normalised distance between two points on the same attractor.
+#: Largest normalised distance between two regular points on the same attractor.
 MATCH_TOL = 0.1
+#: ... and when one of them is chaotic (window extrema of a chaotic motion scatter).
+MATCH_TOL_CHAOTIC = 0.3
 #: Smallest x and phi_dot scales of the distance (below them differences are noise) [m], [rad/s].
 X_FLOOR = 1.0e-5
 W_FLOOR = 1.0e-2
@@ -41,6 +49,7 @@ MAX_ATTRACTORS = 64
 #: Section points kept per catalogue entry.
 ENTRY_SECTIONS = 8
 CHAOTIC = "chaotic"
+UNCLASSIFIED = "unclassified"
 
 
 @dataclass(frozen=True)
@@ -51,6 +60,7 @@ class Records:
     stick_slip: np.ndarray
     bit_bounce: np.ndarray
     chaotic: np.ndarray
+    unclassified: np.ndarray
     kind: np.ndarray           # attractor_class codes
     period: np.ndarray
     x_max: np.ndarray
@@ -70,27 +80,36 @@ class Records:
         kind = flat("attractor_class")
         return cls(ok=(flat("done") == 1) & (flat("status") == 0),
                    stick_slip=flat("stick_slip"), bit_bounce=flat("bit_bounce"),
-                   chaotic=kind == CLASSES.index(CHAOTIC), kind=kind, period=flat("period"),
+                   chaotic=kind == CLASSES.index(CHAOTIC),
+                   unclassified=kind == CLASSES.index(UNCLASSIFIED), kind=kind,
+                   period=flat("period"),
                    x_max=flat("x_max"), x_min=flat("x_min"), pd_max=flat("phidot_max"),
                    pd_min=flat("phidot_min"),
                    sections=g["section_points"][()].reshape(-1, *g["section_points"].shape[-2:]))
 
 
 def distance(r: Records, a: int, b: int) -> float:
-    """The normalised distance between the attractors of points a and b (inf if they differ in
-    flags or chaoticity); see the module docstring."""
-    if (r.stick_slip[a] != r.stick_slip[b] or r.bit_bounce[a] != r.bit_bounce[b]
-            or r.chaotic[a] != r.chaotic[b]):
+    """The distance between the attractors of points a and b relative to the tolerance that
+    applies to them (same attractor when <= 1), inf when they cannot be the same (module
+    docstring)."""
+    if r.bit_bounce[a] != r.bit_bounce[b]:
+        return np.inf
+    chaotic = r.chaotic[a] or r.chaotic[b]
+    if chaotic and not ((r.chaotic[a] or r.unclassified[a]) and (r.chaotic[b] or r.unclassified[b])):
+        return np.inf
+    if not chaotic and r.stick_slip[a] != r.stick_slip[b]:
         return np.inf
     X = max(r.x_max[a] - r.x_min[a], r.x_max[b] - r.x_min[b], X_FLOOR)
     W = max(r.pd_max[a] - r.pd_min[a], r.pd_max[b] - r.pd_min[b], W_FLOOR)
     d = max((abs(r.x_max[a] - r.x_max[b]) + abs(r.x_min[a] - r.x_min[b])) / (2 * X),
             (abs(r.pd_max[a] - r.pd_max[b]) + abs(r.pd_min[a] - r.pd_min[b])) / (2 * W))
+    if chaotic:
+        return float(d / MATCH_TOL_CHAOTIC)
     pa, pb = _section_cloud(r, a, X, W), _section_cloud(r, b, X, W)
     if len(pa) >= MIN_SECTIONS and len(pb) >= MIN_SECTIONS:
         gap = np.max(np.abs(pa[:, None, :] - pb[None, :, :]), axis=2)   # L-infinity, scaled
         d = max(d, gap.min(axis=1).mean(), gap.min(axis=0).mean())
-    return float(d)
+    return float(d / MATCH_TOL)
 
 
 def _section_cloud(r: Records, i: int, X: float, W: float) -> np.ndarray:
@@ -121,7 +140,7 @@ def catalogue(r: Records, points: np.ndarray | None = None) -> Catalogue:
         if not r.ok[i]:
             continue
         for e, rep in enumerate(reps):
-            if distance(r, rep, i) <= MATCH_TOL:
+            if distance(r, rep, i) <= 1.0:
                 labels[i] = e
                 break
         else:
@@ -153,7 +172,7 @@ def continued(r: Records, shape: tuple[int, int]) -> tuple[Catalogue, np.ndarray
         assign: dict[int, int] = {}
         taken: set[int] = set()
         for d, gid, e in pairs:
-            if d <= MATCH_TOL and e not in assign and gid not in taken:
+            if d <= 1.0 and e not in assign and gid not in taken:
                 assign[e] = gid
                 taken.add(gid)
         current: dict[int, int] = {}
@@ -201,10 +220,13 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
     else:
         cat, frac = continued(r, g["done"].shape)
     write_catalogue(f, kind, cat.labels, entries(r, cat), frac)
+    for key, value in attributes().items():
+        f.attrs[key] = value
     return cat, frac
 
 
 def attributes() -> dict[str, object]:
     """How the points were matched (file attributes)."""
-    return {"match_tolerance": MATCH_TOL, "match_x_floor": X_FLOOR, "match_phidot_floor": W_FLOOR,
+    return {"match_tolerance": MATCH_TOL, "match_tolerance_chaotic": MATCH_TOL_CHAOTIC,
+            "match_x_floor": X_FLOOR, "match_phidot_floor": W_FLOOR,
             "match_min_sections": MIN_SECTIONS}

@@ -256,7 +256,6 @@ def create_grid_file(spec, out: str, args: argparse.Namespace):
 
     root = file_attributes(spec, spec.kind, f"drillsweep {spec.kind}")
     if spec.kind != "map":
-        root.update(catalogue.attributes())
         root["analysed"] = 0
     if spec.seed is not None:
         root["seed"] = spec.seed
