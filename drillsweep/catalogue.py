@@ -2,30 +2,33 @@
 
 Every point of a basins or fractions grid ends on some attractor; the point's record (flags,
 class, window extrema, last lobe passages) describes it. How sharply it does depends on the
-attractor: a regular (periodic, converging) motion has the same extrema and lobe passages from
-any start, while a chaotic one sampled over a 100 s window shows extrema that vary from sample to
-sample by tens of percent, may stick only now and then, and is sometimes labelled unclassified or
-regular by the window's tests (docs/MODEL.md). So two points reached the **same attractor** when
+motion: a periodic orbit has the same extrema and lobe passages from any start; a motion still
+converging (class ``regular``: decay times are 250-500 s, MODEL-NOTES §6) carries what is left
+of its transient, which differs from start to start; and a chaotic one sampled over a 100 s
+window shows extrema that scatter by tens of percent, sticks only now and then, and is sometimes
+labelled unclassified or regular by the window's tests (docs/MODEL.md). So two points reached the
+**same attractor** when
 
 1. their bit-bounce flags are equal;
-2. if both are regular (periodic, quasi-periodic or regular): their stick-slip flags are equal,
-   their window extrema agree to :data:`MATCH_TOL` and their lobe passages too (below);
-   if one is chaotic: the other is chaotic or unclassified and their extrema agree to the looser
-   :data:`MATCH_TOL_CHAOTIC` (a chaotic attractor's stick-slip is intermittent: not compared);
-   if one is unclassified and the other regular: as two regular points;
-3. extrema: ``max((|dx_max| + |dx_min|) / (2 X), (|dphidot_max| + |dphidot_min|) / (2 W))``,
-   with ``X`` the larger of the two x ranges (at least :data:`X_FLOOR`) and ``W`` the larger of
-   the two phidot ranges (at least :data:`W_FLOOR`);
-4. lobe passages (regular pairs with at least :data:`MIN_SECTIONS` each): the symmetric mean
-   nearest-neighbour distance between the two sets of section points in (x / X, phi_dot / W).
+2. both or neither are chaotic (an unclassified point may go with either), and if neither is,
+   their stick-slip flags are equal (a chaotic attractor's stick-slip is intermittent);
+3. their window extrema agree: ``max((|dx_max| + |dx_min|) / (2 X),
+   (|dphidot_max| + |dphidot_min|) / (2 W))`` at most :data:`MATCH_TOL` when both are periodic,
+   :data:`MATCH_TOL_LOOSE` otherwise, with ``X`` the larger of the two x ranges (at least
+   :data:`X_FLOOR`) and ``W`` the larger of the two phidot ranges (at least :data:`W_FLOOR`);
+4. if neither is chaotic and both have at least :data:`MIN_SECTIONS` lobe passages: the
+   symmetric mean nearest-neighbour distance between their section points in
+   (x / X, phi_dot / W) is within the same tolerance.
 
 The catalogue is built in point order (C order of the grid): a point joins the first entry
 whose representative (the entry's first point) it matches, or opens a new entry. The result is
 a pure function of the records in grid order, so it is the same whatever ran the points.
 
-Along a parameter (``fractions``), each value's attractors are matched to the previous value's
-by the same test, closest first, each at most once (continuation in the sense of
-Attractors.jl's global continuation); an attractor not matched gets a new number.
+Along a parameter (``fractions``), each value's attractors are matched by the same test to the
+latest representative of every attractor numbered so far, closest first, each at most once
+(continuation in the sense of Attractors.jl's global continuation, which matches to the previous
+value only; here an attractor absent for a value or two keeps its number); one not matched gets
+a new number.
 Failed points are labelled -1 and left out of the fractions.
 """
 
@@ -35,10 +38,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: Largest normalised distance between two regular points on the same attractor.
+#: Largest normalised distance between two periodic points on the same attractor ...
 MATCH_TOL = 0.1
-#: ... and when one of them is chaotic (window extrema of a chaotic motion scatter).
-MATCH_TOL_CHAOTIC = 0.3
+#: ... and between two points not both periodic (converging or chaotic: their windows scatter).
+MATCH_TOL_LOOSE = 0.3
 #: Smallest x and phi_dot scales of the distance (below them differences are noise) [m], [rad/s].
 X_FLOOR = 1.0e-5
 W_FLOOR = 1.0e-2
@@ -50,6 +53,7 @@ MAX_ATTRACTORS = 64
 ENTRY_SECTIONS = 8
 CHAOTIC = "chaotic"
 UNCLASSIFIED = "unclassified"
+PERIODIC = "periodic"
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,7 @@ class Records:
     bit_bounce: np.ndarray
     chaotic: np.ndarray
     unclassified: np.ndarray
+    periodic: np.ndarray
     kind: np.ndarray           # attractor_class codes
     period: np.ndarray
     x_max: np.ndarray
@@ -81,7 +86,8 @@ class Records:
         return cls(ok=(flat("done") == 1) & (flat("status") == 0),
                    stick_slip=flat("stick_slip"), bit_bounce=flat("bit_bounce"),
                    chaotic=kind == CLASSES.index(CHAOTIC),
-                   unclassified=kind == CLASSES.index(UNCLASSIFIED), kind=kind,
+                   unclassified=kind == CLASSES.index(UNCLASSIFIED),
+                   periodic=kind == CLASSES.index(PERIODIC), kind=kind,
                    period=flat("period"),
                    x_max=flat("x_max"), x_min=flat("x_min"), pd_max=flat("phidot_max"),
                    pd_min=flat("phidot_min"),
@@ -99,17 +105,17 @@ def distance(r: Records, a: int, b: int) -> float:
         return np.inf
     if not chaotic and r.stick_slip[a] != r.stick_slip[b]:
         return np.inf
+    tol = MATCH_TOL if r.periodic[a] and r.periodic[b] else MATCH_TOL_LOOSE
     X = max(r.x_max[a] - r.x_min[a], r.x_max[b] - r.x_min[b], X_FLOOR)
     W = max(r.pd_max[a] - r.pd_min[a], r.pd_max[b] - r.pd_min[b], W_FLOOR)
     d = max((abs(r.x_max[a] - r.x_max[b]) + abs(r.x_min[a] - r.x_min[b])) / (2 * X),
             (abs(r.pd_max[a] - r.pd_max[b]) + abs(r.pd_min[a] - r.pd_min[b])) / (2 * W))
-    if chaotic:
-        return float(d / MATCH_TOL_CHAOTIC)
-    pa, pb = _section_cloud(r, a, X, W), _section_cloud(r, b, X, W)
-    if len(pa) >= MIN_SECTIONS and len(pb) >= MIN_SECTIONS:
-        gap = np.max(np.abs(pa[:, None, :] - pb[None, :, :]), axis=2)   # L-infinity, scaled
-        d = max(d, gap.min(axis=1).mean(), gap.min(axis=0).mean())
-    return float(d / MATCH_TOL)
+    if not chaotic:
+        pa, pb = _section_cloud(r, a, X, W), _section_cloud(r, b, X, W)
+        if len(pa) >= MIN_SECTIONS and len(pb) >= MIN_SECTIONS:
+            gap = np.max(np.abs(pa[:, None, :] - pb[None, :, :]), axis=2)   # L-infinity, scaled
+            d = max(d, gap.min(axis=1).mean(), gap.min(axis=0).mean())
+    return float(d / tol)
 
 
 def _section_cloud(r: Records, i: int, X: float, W: float) -> np.ndarray:
@@ -158,32 +164,33 @@ def basins(r: Records) -> tuple[Catalogue, np.ndarray]:
 
 def continued(r: Records, shape: tuple[int, int]) -> tuple[Catalogue, np.ndarray]:
     """Attractors of a fractions grid (parameter x sample), numbered consistently along the
-    parameter. Returns the global catalogue (labels per point, a representative per attractor:
-    its first point) and the fractions, float[n_parameter, n_attractors]."""
+    parameter. Each value's attractors are matched, closest first and each at most once, to the
+    latest representative of every attractor numbered so far — so one that vanishes for a value
+    or two and comes back keeps its number. Returns the global catalogue (labels per point, a
+    representative per attractor: its first point) and the fractions,
+    float[n_parameter, n_attractors]."""
     n_par, n_smp = shape
     labels = np.full(n_par * n_smp, -1, dtype=np.int64)
     reps: list[int] = []
-    previous: dict[int, int] = {}          # global id -> representative at the previous value
+    latest: dict[int, int] = {}            # global id -> its latest representative
     for i in range(n_par):
         local = catalogue(r, np.arange(i * n_smp, (i + 1) * n_smp))
-        pairs = sorted((distance(r, prev_rep, rep), gid, e)
+        pairs = sorted((distance(r, last, rep), gid, e)
                        for e, rep in enumerate(local.representatives)
-                       for gid, prev_rep in previous.items())
+                       for gid, last in latest.items())
         assign: dict[int, int] = {}
         taken: set[int] = set()
         for d, gid, e in pairs:
             if d <= 1.0 and e not in assign and gid not in taken:
                 assign[e] = gid
                 taken.add(gid)
-        current: dict[int, int] = {}
         for e, rep in enumerate(local.representatives):
             if e not in assign:
                 assign[e] = len(reps)
                 reps.append(rep)
-            current[assign[e]] = rep
+            latest[assign[e]] = rep
         mine = local.labels[i * n_smp:(i + 1) * n_smp]
         labels[i * n_smp:(i + 1) * n_smp] = [assign[e] if e >= 0 else -1 for e in mine]
-        previous = current
     cat = Catalogue(labels, reps)
     fractions = np.zeros((n_par, len(reps)))
     for i in range(n_par):
@@ -227,6 +234,6 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
 
 def attributes() -> dict[str, object]:
     """How the points were matched (file attributes)."""
-    return {"match_tolerance": MATCH_TOL, "match_tolerance_chaotic": MATCH_TOL_CHAOTIC,
+    return {"match_tolerance": MATCH_TOL, "match_tolerance_loose": MATCH_TOL_LOOSE,
             "match_x_floor": X_FLOOR, "match_phidot_floor": W_FLOOR,
             "match_min_sections": MIN_SECTIONS}

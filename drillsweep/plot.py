@@ -1919,7 +1919,8 @@ def grid_footer(grid: GridData) -> list[str]:
              _tolerance_text(a), counts]
     if grid.analysed:
         parts.append(f"{grid.catalogue.n_attractors} attractor(s) catalogued, matching "
-                     f"tolerance {float(a.get('match_tolerance', math.nan)):g}")
+                     f"tolerance {float(a.get('match_tolerance', math.nan)):g} (periodic), "
+                     f"{float(a.get('match_tolerance_loose', math.nan)):g} (others)")
     return parts
 
 

@@ -228,23 +228,24 @@ def test_xarray_opens_a_map_as_a_2d_dataset(files):
 
 def _records(x_max, pd_max, kind=None, ok=None, stick=None, bounce=None, sections=None
              ) -> catalogue.Records:
-    """Synthetic records; ``kind`` per point: 'r' regular, 'c' chaotic, 'u' unclassified."""
+    """Synthetic records; ``kind`` per point: 'p' periodic, 'r' regular, 'c' chaotic,
+    'u' unclassified."""
     n = len(x_max)
     kind = np.array(list(kind or "r" * n))
     return catalogue.Records(
         ok=np.ones(n, bool) if ok is None else np.asarray(ok),
         stick_slip=np.zeros(n, np.int8) if stick is None else np.asarray(stick, np.int8),
         bit_bounce=np.zeros(n, np.int8) if bounce is None else np.asarray(bounce, np.int8),
-        chaotic=kind == "c", unclassified=kind == "u",
-        kind=np.select([kind == "c", kind == "u"], [2, 4], 3),
+        chaotic=kind == "c", unclassified=kind == "u", periodic=kind == "p",
+        kind=np.select([kind == "p", kind == "c", kind == "u"], [0, 2, 4], 3),
         period=np.zeros(n, np.int16), x_max=np.asarray(x_max, float),
         x_min=-np.asarray(x_max, float), pd_max=np.asarray(pd_max, float), pd_min=np.zeros(n),
         sections=np.full((n, 8, 5), np.nan) if sections is None else sections)
 
 
-def test_regular_points_within_the_tolerance_share_an_attractor_others_do_not():
+def test_periodic_points_within_the_tolerance_share_an_attractor_others_do_not():
     # x ranges 2 mm and 4 mm: distance (2 * 1 mm) / (2 * 4 mm) = 0.25 > 0.1
-    r = _records([1e-3, 1.02e-3, 2e-3, 0.99e-3, 2.01e-3], [5.0] * 5)
+    r = _records([1e-3, 1.02e-3, 2e-3, 0.99e-3, 2.01e-3], [5.0] * 5, kind="ppppp")
     cat = catalogue.catalogue(r)
     assert cat.labels.tolist() == [0, 0, 1, 0, 1]
     assert cat.representatives == [0, 2]
@@ -252,21 +253,22 @@ def test_regular_points_within_the_tolerance_share_an_attractor_others_do_not():
     assert frac.tolist() == [0.6, 0.4]
 
 
-def test_chaotic_points_match_within_the_looser_tolerance_whatever_their_stick_slip():
+def test_points_not_both_periodic_match_within_the_looser_tolerance():
     # x ranges 2 mm and 2.6 mm: distance (2 * 0.3 mm) / (2 * 2.6 mm) = 0.115, within 0.3 for
-    # chaotic points, not within 0.1 for regular ones
-    x = [1e-3, 1.3e-3, 1e-3, 1.3e-3]
-    assert catalogue.catalogue(_records(x, [5.0] * 4, kind="ccrr", stick=[0, 1, 0, 0])
-                               ).labels.tolist() == [0, 0, 1, 2]
+    # chaotic or converging points (chaotic ones whatever their stick-slip), not within 0.1 for
+    # periodic ones
+    x = [1e-3, 1.3e-3, 1e-3, 1.3e-3, 1e-3, 1.3e-3]
+    assert catalogue.catalogue(_records(x, [5.0] * 6, kind="ccpprr", stick=[0, 1, 0, 0, 1, 1])
+                               ).labels.tolist() == [0, 0, 1, 2, 3, 3]
     # an unclassified point joins a chaotic one, a chaotic one never a regular one
-    assert catalogue.catalogue(_records(x, [5.0] * 4, kind="cucr")).labels.tolist() == [0, 0, 0, 1]
+    assert catalogue.catalogue(_records(x[:4], [5.0] * 4, kind="cucr")).labels.tolist() == [0, 0, 0, 1]
     # 2 mm vs 6 mm: (2 * 2 mm) / (2 * 6 mm) = 0.33 > 0.3
     assert catalogue.catalogue(_records([1e-3, 3e-3], [5.0] * 2, kind="cc")
                                ).labels.tolist() == [0, 1]
 
 
 def test_flags_and_failures_separate_points():
-    r = _records([1e-3] * 4, [5.0] * 4, stick=[0, 0, 1, 0], bounce=[0, 1, 0, 0],
+    r = _records([1e-3] * 4, [5.0] * 4, kind="pppp", stick=[0, 0, 1, 0], bounce=[0, 1, 0, 0],
                  ok=[True, True, True, False])
     assert catalogue.catalogue(r).labels.tolist() == [0, 1, 2, -1]
     assert catalogue.basins(r)[1].tolist() == [1 / 3] * 3
@@ -279,10 +281,10 @@ def test_section_points_separate_orbits_with_the_same_extrema():
     sec[:, :, 0] = np.arange(8)
     sec[0, :, 1], sec[1, :, 1] = 0.5e-3, -0.5e-3         # same extrema, other lobe passages
     sec[:, :, 4] = 5.0
-    r = _records([1e-3, 1e-3], [5.0, 5.0], sections=sec)
+    r = _records([1e-3, 1e-3], [5.0, 5.0], kind="pp", sections=sec)
     assert catalogue.catalogue(r).labels.tolist() == [0, 1]
     sec[1, :, 1] = 0.5e-3
-    assert catalogue.catalogue(_records([1e-3, 1e-3], [5.0, 5.0], sections=sec)
+    assert catalogue.catalogue(_records([1e-3, 1e-3], [5.0, 5.0], kind="pp", sections=sec)
                                ).labels.tolist() == [0, 0]
 
 
@@ -292,9 +294,16 @@ def test_fractions_follow_attractors_along_the_parameter():
     x = [1.00e-3, 1.00e-3, 1.00e-3, 1.00e-3,
          1.05e-3, 1.05e-3, 3e-3, 3e-3,
          3.05e-3, 3.05e-3, 3.05e-3, 3.05e-3]
-    cat, frac = catalogue.continued(_records(x, [5.0] * 12), (3, 4))
+    cat, frac = catalogue.continued(_records(x, [5.0] * 12, kind="p" * 12), (3, 4))
     assert cat.labels.reshape(3, 4).tolist() == [[0, 0, 0, 0], [0, 0, 1, 1], [1, 1, 1, 1]]
     assert frac.tolist() == [[1.0, 0.0], [0.5, 0.5], [0.0, 1.0]]
+
+
+def test_an_attractor_absent_for_a_value_keeps_its_number_when_it_returns():
+    x = [1e-3, 1e-3, 3e-3, 3e-3, 1.02e-3, 1.02e-3]       # A, then B only, then A again
+    cat, frac = catalogue.continued(_records(x, [5.0] * 6, kind="p" * 6), (3, 2))
+    assert cat.labels.reshape(3, 2).tolist() == [[0, 0], [1, 1], [0, 0]]
+    assert frac.tolist() == [[1.0, 0.0], [0.0, 1.0], [1.0, 0.0]]
 
 
 def test_basins_and_fractions_files_hold_their_catalogue(files):
