@@ -76,6 +76,7 @@ STATUS_MAX_STEPS = 1        # the step budget ran out before t_end
 STATUS_STEP_TOO_SMALL = 2   # the controller asked for a step below round-off of t
 STATUS_NONFINITE = 3        # the state or its derivative became inf/NaN
 STATUS_SINGULAR = 4         # the Rosenbrock matrix I/(h gamma) - J had a zero pivot
+STATUS_NO_RETURN = 5        # (return_map) t_max passed before the requested lobe passage
 
 # --- methods ------------------------------------------------------------------------------------
 METHOD_RKF45 = 0    # explicit Runge-Kutta-Fehlberg 4(5) throughout
@@ -1351,6 +1352,26 @@ def tangent(t0, h, s0, d0, s1, d1, p, t_transient, t_end, delta, blocks, work, o
 
 
 @njit(cache=True, error_model="numpy")
+def fundamental_step(t0, h, s0, d0, s1, d1, p, fund, work):
+    """fund <- exp(Omega) fund over the accepted step [t0, t0 + h]: the 4th-order Magnus step of
+    :func:`tangent` on the whole 4x4 fundamental matrix, without renormalisation.
+    ``work``: float64[7, 4, 4] scratch."""
+    a1, a2, om, ex, w1, w2, prod = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
+    _jacobian_at(0.5 - SQRT3_6, t0 + (0.5 - SQRT3_6) * h, h, s0, d0, s1, d1, p, a1)
+    _jacobian_at(0.5 + SQRT3_6, t0 + (0.5 + SQRT3_6) * h, h, s0, d0, s1, d1, p, a2)
+    _matmul(a2, a1, w1)
+    _matmul(a1, a2, w2)
+    for i in range(4):
+        for j in range(4):
+            om[i, j] = 0.5 * h * (a1[i, j] + a2[i, j]) + SQRT3_12 * h * h * (w1[i, j] - w2[i, j])
+    expm4(om, ex, w1, w2)
+    _matmul(ex, fund, prod)
+    for i in range(4):
+        for j in range(4):
+            fund[i, j] = prod[i, j]
+
+
+@njit(cache=True, error_model="numpy")
 def _init_obs(obs):
     inf = np.inf
     for i in range(N_OBS):
@@ -1573,6 +1594,232 @@ def integrate(method, p, y_init, t_end, t_transient, rtol, atol, h_max, h_init, 
     obs[O_N_RHS] = n_rhs
     obs[O_N_ROSENBROCK] = n_ros
     obs[O_N_SWITCHES] = n_switch
+    return status
+
+
+# --- return map and monodromy on the lobe-passage section (used by drillsweep.periodic) ---------
+# The model is autonomous in (x, x_dot, theta, phi_dot, psi) (MODEL-NOTES §6), so a section point
+# u = (x, x_dot, theta, phi_dot) at phi = 0 is integrated in the forced form from t = 0 with
+# y = (x, x_dot, 0, phi_dot) and phi_mr0 = theta. Its 4x4 fundamental matrix Phi(t) = dy(t)/dy(0)
+# gives three columns of dy(T)/du; the fourth, d/dtheta = d/dphi_mr0, is a shift of the start time
+# (the right-hand side depends on t only through phi_mr0 + omega t): (f(T) - Phi(T) f(0)) / omega.
+# The crossing time moves by dT = -dphi(T) / phi_dot(T) (the section normal n = e_phi, n.f =
+# phi_dot), and theta at the crossing, theta + omega T - target, by omega dT.
+# return_map's arguments: u, u_out float64[4]; jac_out float64[4, 4] (DP, with want_jac);
+# obs float64[N_OBS], the observers over [0, T] (window from t = 0). t_max bounds the time.
+RETURN_NEWTON = 8    # Newton iterations on the length of the step that lands on the section
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _attempt(stiff, t, s0, d0, h, p, lu, piv, w):
+    """One attempt of the current stepper from (t, s0) with slope d0 (the Rosenbrock Jacobian
+    taken there): (ok, y_new_0..3, err_0..3, rhs calls); ok False for a singular matrix."""
+    if stiff:
+        j10, j11, j12, j13, j30, j32, j33, ft3 = jacobian(t, s0[0], s0[1], s0[2], s0[3], p)
+        if not rosenbrock_lu(1.0 / (h * RP_GAMMA), j10, j11, j12, j13, j30, j32, j33, lu, piv):
+            return False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0
+        n0, n1, n2, n3, e0, e1, e2, e3 = rodas5p_attempt(
+            t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], ft3, h, lu, piv, w, p)
+        return True, n0, n1, n2, n3, e0, e1, e2, e3, 7
+    n0, n1, n2, n3, e0, e1, e2, e3 = rkf45_attempt(
+        t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], h, p)
+    return True, n0, n1, n2, n3, e0, e1, e2, e3, 5
+
+
+@njit(cache=True, error_model="numpy")
+def _step_to_level(stiff, t, s0, d0, hc, target, p, lu, piv, w, s1, d1):
+    """Step from (t, s0) exactly onto phi = target: Newton on the step length hc (slope phi_dot
+    at the step's end), the landing state and slope into s1, d1. Returns (hc, rhs calls, ok)."""
+    calls = 0
+    for _ in range(RETURN_NEWTON):
+        ok, n0, n1, n2, n3, _, _, _, _, c = _attempt(stiff, t, s0, d0, hc, p, lu, piv, w)
+        calls += c
+        if not ok or not n3 > 0.0:
+            return hc, calls, False
+        dh = (n2 - target) / n3
+        hc -= dh
+        if abs(dh) <= 4.0 * UNIT_ROUNDOFF * max(t + hc, 1.0):
+            break
+    ok, n0, n1, n2, n3, _, _, _, _, c = _attempt(stiff, t, s0, d0, hc, p, lu, piv, w)
+    s1[0], s1[1], s1[2], s1[3] = n0, n1, n2, n3
+    d1[0], d1[1], d1[2], d1[3] = rhs(t + hc, n0, n1, n2, n3, p)
+    return hc, calls + c + 1, ok
+
+
+@njit(cache=True, error_model="numpy")
+def _lobe_passage(s0, d0, s1, d1, h, lobe, found, crossings):
+    """(found, theta, target) after the upward lobe passages (phi_dot > 0) inside the step, as
+    :func:`section` counts them; theta in [0, 1] of the crossings-th one, or -1 if not reached."""
+    m0 = math.floor(s0[2] / lobe)
+    m1 = math.floor(s1[2] / lobe)
+    for m in range(int(m0) + 1, int(m1) + 1):
+        target = m * lobe
+        th = _hermite_root(0.0, 1.0, s0[2] - target, target, h, s0[2], d0[2], s1[2], d1[2])
+        if hermite(th, h, s0[3], d0[3], s1[3], d1[3]) <= 0.0:
+            continue
+        found += 1
+        if found == crossings:
+            return found, th, target
+    return found, -1.0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _section_jacobian(fund, f0, f1, omega, out):
+    """DP = (I - f n^T / (n.f)) dy(T)/du in u = (x, x_dot, theta, phi_dot), from Phi(T) = fund
+    and f0 = f(0), f1 = f(T) (see the block comment above)."""
+    for j in range(4):
+        if j == 2:     # d/dtheta: a start-time shift, (f(T) - Phi f(0)) / omega
+            c0 = (f1[0] - (fund[0, 0] * f0[0] + fund[0, 1] * f0[1] + fund[0, 2] * f0[2]
+                           + fund[0, 3] * f0[3])) / omega
+            c1 = (f1[1] - (fund[1, 0] * f0[0] + fund[1, 1] * f0[1] + fund[1, 2] * f0[2]
+                           + fund[1, 3] * f0[3])) / omega
+            c2 = (f1[2] - (fund[2, 0] * f0[0] + fund[2, 1] * f0[1] + fund[2, 2] * f0[2]
+                           + fund[2, 3] * f0[3])) / omega
+            c3 = (f1[3] - (fund[3, 0] * f0[0] + fund[3, 1] * f0[1] + fund[3, 2] * f0[2]
+                           + fund[3, 3] * f0[3])) / omega
+        else:          # x, x_dot, phi_dot: columns 0, 1, 3 of Phi
+            c0, c1, c2, c3 = fund[0, j], fund[1, j], fund[2, j], fund[3, j]
+        dt = -c2 / f1[2]                       # the crossing-time change
+        out[0, j] = c0 + f1[0] * dt
+        out[1, j] = c1 + f1[1] * dt
+        out[2, j] = (1.0 if j == 2 else 0.0) + omega * dt
+        out[3, j] = c3 + f1[3] * dt
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _auto_stiffness(stiff, streak, h, h_max, t, s0, p):
+    """METHOD_AUTO's switch rule of :func:`integrate` after an accepted step: (stiff, streak,
+    switched)."""
+    far = False
+    _, _, _, _, _, _, lam, _ = jacobian(t, s0[0], s0[1], s0[2], s0[3], p)
+    if stiff:
+        far = h * abs(lam) < AUTO_STIFF_EXIT
+    elif h < h_max:
+        far = h * abs(lam) > AUTO_STIFF_ENTER
+    streak = streak + 1 if far else 0
+    if streak >= AUTO_N_SWITCH:
+        return not stiff, 0, True
+    return stiff, streak, False
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def return_map(method, p, u, crossings, t_max, rtol, atol, h_max, max_steps, stick_thr,
+               want_jac, u_out, jac_out, obs):
+    """u -> P(u), T = obs[O_T_FINAL], DP = (I - f n^T/n.f) dy(T)/du at the p-th lobe passage."""
+    _init_obs(obs)
+    q = p.copy()
+    q[P_PHI_MR0] = u[2]
+    omega = q[P_OMEGA]
+    lobe = 2.0 * math.pi / q[P_N_B]
+    s0 = np.empty(4)
+    d0 = np.empty(4)
+    s1 = np.empty(4)
+    d1 = np.empty(4)
+    f0 = np.empty(4)
+    fund = np.zeros((4, 4))
+    work = np.zeros((7, 4, 4))
+    lu = np.empty((4, 4))
+    piv = np.zeros(4, dtype=np.int64)
+    w = np.empty(4)
+    no_peaks = np.empty(0)
+    for c in range(4):
+        fund[c, c] = 1.0
+        u_out[c] = np.nan
+        for j in range(4):
+            jac_out[c, j] = np.nan
+    s0[0], s0[1], s0[2], s0[3] = u[0], u[1], 0.0, u[3]
+    t = 0.0
+    d0[0], d0[1], d0[2], d0[3] = rhs(t, s0[0], s0[1], s0[2], s0[3], q)
+    for c in range(4):
+        f0[c] = d0[c]
+    num = 0.0
+    den = 0.0
+    for c in range(4):    # the first step as in integrate (Hairer I, II.4)
+        sc = atol + rtol * abs(s0[c])
+        num += (s0[c] / sc) ** 2
+        den += (d0[c] / sc) ** 2
+    h = min(0.01 * math.sqrt(num / den) if num > 1e-10 and den > 1e-10 else 1e-6, h_max)
+    stiff = method == METHOD_RODAS
+    exponent = RP_ERR_EXPONENT if stiff else ERR_EXPONENT
+    status = STATUS_OK
+    if not (math.isfinite(d0[0]) and math.isfinite(d0[1]) and math.isfinite(d0[2])
+            and math.isfinite(d0[3])):
+        status = STATUS_NONFINITE
+    n_acc = n_rej = n_ros = n_switch = streak = found = 0
+    n_rhs = 1
+    rejected_last = False
+    landed = False
+    target = 0.0
+    while status == STATUS_OK and not landed:
+        if n_acc + n_rej >= max_steps:
+            status = STATUS_MAX_STEPS
+            break
+        if t >= t_max:
+            status = STATUS_NO_RETURN
+            break
+        if h < 16.0 * UNIT_ROUNDOFF * max(abs(t), 1.0):
+            status = STATUS_STEP_TOO_SMALL
+            break
+        ok, n0, n1, n2, n3, e0, e1, e2, e3, c = _attempt(stiff, t, s0, d0, h, q, lu, piv, w)
+        n_rhs += c
+        if not ok:
+            status = STATUS_SINGULAR
+            break
+        err = error_norm(e0, e1, e2, e3, s0[0], s0[1], s0[2], s0[3], n0, n1, n2, n3, rtol, atol)
+        if not err <= 1.0:
+            n_rej += 1
+            h *= step_factor(err, exponent)
+            rejected_last = True
+            continue
+        s1[0], s1[1], s1[2], s1[3] = n0, n1, n2, n3
+        d1[0], d1[1], d1[2], d1[3] = rhs(t + h, n0, n1, n2, n3, q)
+        n_rhs += 1
+        if not (math.isfinite(d1[0]) and math.isfinite(d1[1]) and math.isfinite(d1[2])
+                and math.isfinite(d1[3])):
+            status = STATUS_NONFINITE
+            break
+        n_acc += 1
+        if stiff:
+            n_ros += 1
+        obs[O_H_MIN] = min(obs[O_H_MIN], h)
+        obs[O_H_MAX] = max(obs[O_H_MAX], h)
+        found, th, target = _lobe_passage(s0, d0, s1, d1, h, lobe, found, crossings)
+        step = h
+        if th >= 0.0:      # the passage asked for: land on it with a step of the method itself
+            step, c, ok = _step_to_level(stiff, t, s0, d0, th * h, target, q, lu, piv, w, s1, d1)
+            n_rhs += c
+            if not ok:
+                status = STATUS_SINGULAR if stiff else STATUS_NONFINITE
+                break
+            landed = True
+        observe(t, step, s0, d0, s1, d1, q, 0.0, stick_thr, obs, no_peaks, no_peaks)
+        if want_jac:
+            fundamental_step(t, step, s0, d0, s1, d1, q, fund, work)
+        t += step
+        for c in range(4):
+            s0[c] = s1[c]
+            d0[c] = d1[c]
+        if method == METHOD_AUTO:
+            stiff, streak, switched = _auto_stiffness(stiff, streak, h, h_max, t, s0, q)
+            if switched:
+                exponent = RP_ERR_EXPONENT if stiff else ERR_EXPONENT
+                n_switch += 1
+        fac = step_factor(err, exponent)
+        if rejected_last:
+            fac = min(fac, 1.0)
+        rejected_last = False
+        h = min(h * fac, h_max)
+    obs[O_T_FINAL] = t
+    obs[O_N_ACCEPTED] = n_acc
+    obs[O_N_REJECTED] = n_rej
+    obs[O_N_RHS] = n_rhs
+    obs[O_N_ROSENBROCK] = n_ros
+    obs[O_N_SWITCHES] = n_switch
+    obs[O_N_SECTION] = found
+    if landed:
+        u_out[0], u_out[1], u_out[2], u_out[3] = s0[0], s0[1], u[2] + omega * t - target, s0[3]
+        if want_jac:
+            _section_jacobian(fund, f0, d0, omega, jac_out)
     return status
 
 
