@@ -197,11 +197,12 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from . import cli_periodic
     from .simulate import resolve, simulate
     from .store import check_writable, refuse_existing
 
     params, settings = resolve(args.scenario, **model_changes(args))
-    changes = integration_changes(args)
+    changes = {**integration_changes(args), **cli_periodic.shoot_changes(args)}
     if "t_end" in changes and "transient" not in changes and changes["t_end"] <= settings.transient:
         raise InputError(f"--t-end {changes['t_end']:g} s is not beyond the scenario's transient "
                          f"{settings.transient:g} s; give --transient too")
@@ -214,10 +215,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                       sample_from=args.sample_from)
     if args.save:
         _save_trajectory(args, result)
+    orbit_json, orbit_line = cli_periodic.shoot_summary(result) if args.shoot else (None, None)
     if args.json:
-        emit_json({"scenario": args.scenario, "materials": params.materials, **result.metrics()})
+        emit_json({"scenario": args.scenario, "materials": params.materials, **result.metrics(),
+                   **({"periodic_orbit": orbit_json} if args.shoot else {})})
     else:
         _print_summary(args.scenario, result)
+        if args.shoot:
+            print(orbit_line)
     if not result.ok:
         print(f"error: integration failed at t = {result.t_reached:.6g} s: {result.status.message}",
               file=sys.stderr)
@@ -291,10 +296,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--overwrite", action="store_true", help="replace an existing --save file")
     p.set_defaults(func=cmd_simulate)
 
-    from . import cli_plot, cli_sweep
+    from . import cli_periodic, cli_plot, cli_sweep
 
+    cli_periodic.add_shoot_option(p)
     cli_sweep.add_commands(sub)
     cli_plot.add_commands(sub)
+    cli_periodic.add_commands(sub)
     return parser
 
 

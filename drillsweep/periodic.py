@@ -189,7 +189,7 @@ class PeriodicOrbit:
         if not self.converged:
             return f"no periodic orbit: {self.reason}"
         return (f"periodic orbit: exact, {self.crossings} crossings, period {self.period:.6g} s, "
-                f"|mu|max = {self.max_multiplier:.6f}, {'stable' if self.stable else 'unstable'}")
+                f"|μ|max = {self.max_multiplier:.6f}, {'stable' if self.stable else 'unstable'}")
 
 
 def _failure(reason: str, crossings: int, u: np.ndarray, residual: float, iterations: int,
@@ -368,3 +368,271 @@ def _candidate_periods(points: np.ndarray, result, p_max: int) -> list[int]:
     dist = {p: float(np.max(np.abs(points[-1] - points[-1 - p]) / scales))
             for p in range(1, min(p_max, n - 1) + 1)}
     return sorted(dist, key=dist.get)[:MAX_CANDIDATES]
+
+
+# --- pseudo-arclength continuation of a periodic orbit in one parameter --------------------------
+#: The parameters a branch can follow (Params fields, SI).
+CONTINUATION_PARAMS = ("l_dp", "omega_mr", "F_b")
+#: Corrector: Newton iterations per point, and the relative step of dF/dlambda's central difference.
+CORRECTOR_ITERATIONS = 8
+#: ... and it fails when an iterate lies further than this many steps ds from the predictor.
+CORRECTOR_REACH = 2.0
+DLAMBDA_REL = 1e-6
+#: Step control: grow ds by DS_GROW after an easy point (<= 3 iterations), shrink by DS_SHRINK on a
+#: failed corrector; stop below DS_MIN_FACTOR x the first step.
+DS_GROW = 1.5
+DS_SHRINK = 0.5
+DS_MIN_FACTOR = 1e-3
+#: A multiplier counts as complex when |Im mu| > COMPLEX_TOL |mu|.
+COMPLEX_TOL = 1e-8
+
+
+@dataclass
+class Branch:
+    """A continued branch: one row per point (SI; lambda in the parameter's SI unit)."""
+
+    param: str
+    crossings: int
+    values: list = field(default_factory=list)         # lambda [SI]
+    orbits: list = field(default_factory=list)         # PeriodicOrbit per point
+    special: list = field(default_factory=list)        # "", "F", "PD", "NS" (between k-1 and k)
+    tangent_dlambda: list = field(default_factory=list)
+    stop_reason: str = ""
+    reached: bool = False
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The branch as arrays over points (the HDF5 layout)."""
+        o = self.orbits
+        mult = np.array([orb.multipliers for orb in o]).reshape(len(o), 4)
+        return {
+            "parameter": np.array(self.values, dtype=float),
+            "section_point": np.array([orb.section_point for orb in o]).reshape(len(o), 4),
+            "period": np.array([orb.period for orb in o]),
+            "multipliers_real": mult.real.copy(), "multipliers_imag": mult.imag.copy(),
+            "multipliers_abs": np.abs(mult),
+            "stable": np.array([orb.stable for orb in o], dtype=np.int8),
+            "residual": np.array([orb.residual for orb in o]),
+            "x_max": np.array([orb.x_max for orb in o]), "x_min": np.array([orb.x_min for orb in o]),
+            "phidot_max": np.array([orb.phidot_max for orb in o]),
+            "phidot_min": np.array([orb.phidot_min for orb in o]),
+            "gap_min": np.array([orb.gap_min for orb in o]),
+            "stick_slip": np.array([orb.stick_slip for orb in o], dtype=np.int8),
+            "bit_bounce": np.array([orb.bit_bounce for orb in o], dtype=np.int8),
+            "special": np.array(self.special, dtype="S2"),
+            "tangent_dlambda": np.array(self.tangent_dlambda, dtype=float),
+        }
+
+
+def _special(prev: np.ndarray, cur: np.ndarray, dl_prev: float, dl_cur: float) -> str:
+    """The special point between two consecutive points, from their multipliers: a fold (a real
+    multiplier through +1: det(DP - I) changes sign, or the parameter's tangent turns), a period
+    doubling (a real one through -1: det(DP + I) changes sign), or a Neimark-Sacker point (the
+    complex multipliers outside the unit circle change in number)."""
+    def n_complex_out(m):
+        return int(np.sum((np.abs(m.imag) > COMPLEX_TOL * np.abs(m)) & (np.abs(m) > 1.0)))
+
+    if np.prod(prev - 1.0).real * np.prod(cur - 1.0).real < 0.0 or dl_prev * dl_cur < 0.0:
+        return "F"
+    if np.prod(prev + 1.0).real * np.prod(cur + 1.0).real < 0.0:
+        return "PD"
+    if n_complex_out(prev) != n_complex_out(cur):
+        return "NS"
+    return ""
+
+
+class _Continuation:
+    """Pseudo-arclength continuation in z = (u / scales, lambda / lambda_scale)."""
+
+    def __init__(self, params: Params, settings: Settings, param: str, crossings: int):
+        if param not in CONTINUATION_PARAMS:
+            raise InputError(f"cannot continue in {param!r} (known: "
+                             f"{', '.join(CONTINUATION_PARAMS)})")
+        self.params, self.settings, self.param, self.p = params, settings, param, crossings
+        self.base = Problem(params, settings)
+        self.scales = self.base.scales.copy()       # fixed along the branch
+        self.lam_scale = abs(getattr(params, param))
+        self._cache: dict[float, Problem] = {}
+
+    def problem(self, lam: float) -> Problem:
+        """The Problem at parameter lam (an InputError if lam is outside the preset's validity)."""
+        if lam not in self._cache:
+            self._cache.clear()
+            self._cache[lam] = Problem(self.params.replace(**{self.param: float(lam)}),
+                                       self.settings)
+        return self._cache[lam]
+
+    def residual(self, u: np.ndarray, lam: float, jacobian: bool):
+        """(F scaled, ReturnMap) at (u, lam)."""
+        rm = self.problem(lam).evaluate(u, self.p, jacobian)
+        return (rm.point - u) / self.scales, rm
+
+    def jacobian(self, u: np.ndarray, lam: float, rm: ReturnMap) -> np.ndarray | None:
+        """The 4 x 5 Jacobian of F in z: (DP - I) scaled, and dF/dlambda by central differences."""
+        d = DLAMBDA_REL * self.lam_scale
+        plus = self.problem(lam + d).evaluate(u, self.p, False)
+        minus = self.problem(lam - d).evaluate(u, self.p, False)
+        if not (plus.ok and minus.ok):
+            return None
+        a = np.empty((4, 5))
+        a[:, :4] = (rm.jacobian - np.eye(4)) * self.scales[None, :] / self.scales[:, None]
+        a[:, 4] = (plus.point - minus.point) / (2.0 * d) / self.scales * self.lam_scale
+        return a
+
+    def tangent(self, a: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        """The unit null vector of a, oriented along ``previous``."""
+        t = np.linalg.svd(a)[2][-1]
+        return t if float(t @ previous) >= 0.0 else -t
+
+    def correct(self, z_pred: np.ndarray, tan: np.ndarray, ds: float):
+        """Newton on (F(z), tan . (z - z_pred)) = 0: (z, ReturnMap, a, iterations), or None when
+        it fails or wanders further than CORRECTOR_REACH x ds from the predictor."""
+        z = z_pred.copy()
+        tol = self.base.tolerance
+        for it in range(1, CORRECTOR_ITERATIONS + 1):
+            u, lam = z[:4] * self.scales, z[4] * self.lam_scale
+            if not u[3] > 0.0 or np.linalg.norm(z - z_pred) > CORRECTOR_REACH * ds:
+                return None
+            try:
+                f, rm = self.residual(u, lam, True)
+            except InputError:      # an iterate outside the preset's validity
+                return None
+            if not rm.ok:
+                return None
+            try:
+                a = self.jacobian(u, lam, rm)
+            except InputError:
+                return None
+            if a is None:
+                return None
+            m = np.vstack([a, tan[None, :]])
+            rhs = -np.concatenate([f, [float(tan @ (z - z_pred))]])
+            try:
+                dz = np.linalg.solve(m, rhs)
+            except np.linalg.LinAlgError:
+                return None
+            z = z + dz
+            if np.linalg.norm(f) < self.settings.rtol and np.linalg.norm(dz) < tol:
+                u, lam = z[:4] * self.scales, z[4] * self.lam_scale
+                f, rm = self.residual(u, lam, True)
+                return (z, rm, self.jacobian(u, lam, rm), it) if rm.ok else None
+        return None
+
+
+def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, param: str,
+                   to: float, ds: float | None = None, max_points: int = 200,
+                   progress=None) -> Branch:
+    """Follow ``orbit`` (converged at ``params``) in ``param`` towards ``to`` (SI).
+
+    Pseudo-arclength continuation in z = (u / scales, lambda / |lambda_0|): a tangent predictor
+    (the null vector of dF/dz = [DP - I, dF/dlambda], dF/dlambda by a central difference of the
+    return map), a Newton corrector on (F, tangent . (z - z_pred)) = 0, and ds adapted to the
+    corrector's iterations. It stops when lambda passes ``to`` (the last point then corrected at
+    lambda = to exactly), when the orbit starts to stick (|phi_dot| below the stick threshold
+    within the period) or loses contact (g < -eta), when the corrector fails at the smallest ds,
+    when a parameter leaves the preset's validity, or after ``max_points``; ``stop_reason`` says
+    which. Special points (F, PD, NS) are marked between consecutive points.
+    """
+    if not orbit.converged:
+        raise InputError(f"cannot continue an orbit that did not converge: {orbit.reason}")
+    cont = _Continuation(params, settings, param, orbit.crossings)
+    lam0 = float(getattr(params, param))
+    if to == lam0:
+        raise InputError(f"--to equals the start value {lam0:g} of {param}")
+    direction = 1.0 if to > lam0 else -1.0
+    ds0 = ds if ds is not None else 0.02
+    if not ds0 > 0:
+        raise InputError(f"ds must be positive, got {ds!r}")
+    ds_max = 10.0 * ds0
+    branch = Branch(param=param, crossings=orbit.crossings)
+    u = orbit.section_point.copy()
+    z = np.concatenate([u / cont.scales, [lam0 / cont.lam_scale]])
+    _, rm = cont.residual(u, lam0, True)
+    a = cont.jacobian(u, lam0, rm)
+    if a is None:
+        raise InputError("the return map failed beside the start point")
+    tan = cont.tangent(a, np.r_[np.zeros(4), direction])
+    _record(branch, cont, rm, u, lam0, tan, orbit.iterations)
+    step = ds0
+    while len(branch.values) < max_points:
+        stop = _stop_reason(branch.orbits[-1])
+        if stop:
+            branch.stop_reason = stop
+            return branch
+        z_pred = z + step * tan
+        lam_pred = z_pred[4] * cont.lam_scale
+        if (lam_pred - to) * direction >= 0.0:           # the end: correct at lambda = to
+            return _finish(branch, cont, z, z_pred, to)
+        try:
+            cont.problem(lam_pred)
+        except InputError as exc:
+            branch.stop_reason = f"parameter outside the preset's validity: {exc}"
+            return branch
+        got = cont.correct(z_pred, tan, step)
+        if got is None:
+            step *= DS_SHRINK
+            if step < DS_MIN_FACTOR * ds0:
+                branch.stop_reason = (f"Newton corrector failed at ds = {step / DS_SHRINK:.3g} "
+                                      f"near {param} = {z[4] * cont.lam_scale:.6g}")
+                return branch
+            continue
+        z_new, rm, a, its = got
+        tan = cont.tangent(a, tan)
+        z = z_new
+        _record(branch, cont, rm, z[:4] * cont.scales, z[4] * cont.lam_scale, tan, its)
+        if progress:
+            progress(branch)
+        if its <= 3:
+            step = min(step * DS_GROW, ds_max)
+    branch.stop_reason = f"stopped after {max_points} points (--max-points)"
+    return branch
+
+
+def _finish(branch: Branch, cont: _Continuation, z: np.ndarray, z_pred: np.ndarray,
+            to: float) -> Branch:
+    """The last point at lambda = to: shoot there from the interpolated predictor."""
+    lam = z[4] * cont.lam_scale
+    w = (to - lam) / (z_pred[4] * cont.lam_scale - lam)
+    u = (z[:4] + w * (z_pred[:4] - z[:4])) * cont.scales
+    try:
+        prob = cont.problem(to)
+    except InputError as exc:
+        branch.stop_reason = f"parameter outside the preset's validity: {exc}"
+        return branch
+    orbit = _shoot(prob, u, cont.p)
+    if not orbit.converged:
+        branch.stop_reason = f"the last point at {cont.param} = {to:g} did not converge: " \
+                             f"{orbit.reason}"
+        return branch
+    _, rm = cont.residual(orbit.section_point, to, True)
+    a = cont.jacobian(orbit.section_point, to, rm)
+    tan = cont.tangent(a, np.r_[z_pred - z]) if a is not None else np.r_[np.zeros(4), 1.0]
+    _record(branch, cont, rm, orbit.section_point, to, tan, orbit.iterations)
+    stop = _stop_reason(branch.orbits[-1])
+    branch.stop_reason = stop or f"reached {cont.param} = {to:g}"
+    branch.reached = not stop
+    return branch
+
+
+def _record(branch: Branch, cont: _Continuation, rm: ReturnMap, u: np.ndarray, lam: float,
+            tan: np.ndarray, iterations: int) -> None:
+    prob = cont.problem(lam)
+    r = prob.scaled_norm(rm.point - u)
+    orbit = _orbit(rm, np.asarray(u, dtype=float), cont.p, r, iterations, prob.tolerance, u, 0.0,
+                   int(rm.obs[K.O_N_RHS]))
+    dl = float(tan[4])
+    if branch.orbits:
+        branch.special.append(_special(branch.orbits[-1].multipliers, orbit.multipliers,
+                                       branch.tangent_dlambda[-1], dl))
+    else:
+        branch.special.append("")
+    branch.values.append(float(lam))
+    branch.orbits.append(orbit)
+    branch.tangent_dlambda.append(dl)
+
+
+def _stop_reason(orbit: PeriodicOrbit) -> str:
+    if orbit.stick_slip:
+        return "the orbit starts to stick (|phi_dot| below the stick threshold within the period)"
+    if orbit.bit_bounce:
+        return "the orbit loses contact (gap below -eta within the period)"
+    return ""

@@ -590,3 +590,68 @@ def stretches(values: np.ndarray, mask: np.ndarray, unit: str = "") -> str:
     runs = ", ".join(f"{values[a]:g}" if a == b else f"{values[a]:g}–{values[b]:g}"
                      for a, b in zip(starts, ends))
     return f"{runs} {unit}".rstrip()
+
+
+# --- continued branches (``continue``) ------------------------------------------------------------
+
+BRANCH_VARIABLES = {   # name: (units, long_name); the parameter's own unit is filled in
+    "section_point": ("SI: m, m/s, rad, rad/s",
+                      "section point (x, x_dot, theta, phi_dot) at the lobe passage psi = 0"),
+    "period": ("s", "period of the orbit (its crossings lobe passages)"),
+    "multipliers_real": ("1", "Floquet multipliers, real part"),
+    "multipliers_imag": ("1", "Floquet multipliers, imaginary part"),
+    "multipliers_abs": ("1", "Floquet multipliers, modulus"),
+    "stable": ("1", "1 if all multipliers lie inside the unit circle"),
+    "residual": ("1", "scaled residual |P^p(u) - u| of the converged point"),
+    "x_max": ("m", "max x over one period"), "x_min": ("m", "min x over one period"),
+    "phidot_max": ("rad/s", "max phi_dot over one period"),
+    "phidot_min": ("rad/s", "min phi_dot over one period"),
+    "gap_min": ("m", "min gap g = x - s_0 sin(n_b phi) over one period"),
+    "stick_slip": ("1", "1 if |phi_dot| falls below the stick threshold within the period"),
+    "bit_bounce": ("1", "1 if g < -eta within the period"),
+    "special": ("1", ("special point between this point and the previous: F fold, PD period "
+                      "doubling, NS Neimark-Sacker, empty none")),
+    "tangent_dlambda": ("1", "parameter component of the unit tangent (scaled)"),
+}
+
+
+def write_branch(path: str | os.PathLike, arrays: dict[str, np.ndarray], param: str, units: str,
+                 spec: dict, attrs: dict[str, object], overwrite: bool = False) -> None:
+    """A continued branch: group ``branch`` over a ``point`` dimension, with the parameter, the
+    section points over (``point``, ``component``) and the per-point records; root and group
+    attributes say how it was made (``spec``, ``attrs``)."""
+    from .provenance import root_attributes
+
+    def fill(f: h5py.File) -> None:
+        set_attrs(f, root_attributes(spec, f"drillsweep continue in {param}"))
+        f.attrs["kind"] = "branch"
+        g = f.create_group("branch")
+        set_attrs(g, attrs)
+        n = arrays["parameter"].shape[0]
+        point = make_scale(g, "point", np.arange(n), "1", "point along the branch")
+        comp = make_scale(g, "component", np.arange(4), "1",
+                          "0 x [m], 1 x_dot [m/s], 2 theta [rad], 3 phi_dot [rad/s]")
+        mult = make_scale(g, "multiplier", np.arange(4), "1", "multiplier index")
+        ds = g.create_dataset("parameter", data=arrays["parameter"])
+        ds.attrs["units"] = units
+        ds.attrs["long_name"] = f"continuation parameter {param}"
+        attach(ds, point)
+        for name, (unit, long_name) in BRANCH_VARIABLES.items():
+            ds = g.create_dataset(name, data=arrays[name])
+            ds.attrs["units"] = unit
+            ds.attrs["long_name"] = long_name
+            second = comp if name == "section_point" else mult
+            attach(ds, point, *((second,) if ds.ndim == 2 else ()))
+
+    _atomic_write(path, overwrite, fill)
+
+
+def read_branch(path: str | os.PathLike) -> dict[str, object]:
+    """A branch file's arrays and its group attributes (for plots and tests)."""
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("kind") != "branch":
+            raise InputError(f"{path} is not a branch file (kind {f.attrs.get('kind')!r})")
+        g = f["branch"]
+        out = {name: g[name][()] for name in ("parameter", *BRANCH_VARIABLES)}
+        out["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
+    return out

@@ -1,0 +1,194 @@
+"""Periodic orbits on the command line: ``simulate --shoot`` and the ``continue`` command.
+
+    python -m drillsweep simulate ... --shoot [--json]
+    python -m drillsweep continue --scenario frequency-sweep --wob 15000 --param omega_mr \\
+        --from 20 --to 8 [--ds 0.02] [--max-points N] --out BRANCH.h5
+
+``--shoot`` implies ``--classify`` (the seed is the window's last lobe passage). ``continue``
+shoots the orbit at ``--from`` from a classified simulation there, then follows it by
+pseudo-arclength continuation (:func:`drillsweep.periodic.continue_orbit`). It exits 0 when the
+branch reached ``--to``, 3 when it stopped early (the branch so far is saved, and the reason
+printed), 2 on bad input. Heavy imports happen inside the commands.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from .errors import InputError
+
+try:   # the shared option builders move to drillsweep.options (same names)
+    from .options import (
+        EXIT_FAILED_POINTS,
+        EXIT_OK,
+        add_integration_options,
+        add_model_options,
+        integration_changes,
+        model_changes,
+        positive_float,
+        state_tuple,
+    )
+except ImportError:
+    from .cli import (
+        EXIT_FAILED_POINTS,
+        EXIT_OK,
+        add_integration_options,
+        add_model_options,
+        integration_changes,
+        model_changes,
+        positive_float,
+        state_tuple,
+    )
+
+#: ``--param`` names: the Params field they follow, and how --from/--to are read.
+PARAMS = {"l_dp": ("l_dp", "m"), "omega_mr": ("omega_mr", "rad/s"), "rpm": ("omega_mr", "RPM"),
+          "F_b": ("F_b", "N"), "wob": ("F_b", "lbf")}
+
+
+def add_shoot_option(parser: argparse.ArgumentParser) -> None:
+    """``--shoot`` on ``simulate``."""
+    parser.add_argument("--shoot", action="store_true",
+                        help="after the run, converge the periodic orbit from the window's lobe "
+                             "passages (Newton on the section map; implies --classify) and report "
+                             "its period, multipliers and stability")
+
+
+def shoot_changes(args: argparse.Namespace) -> dict[str, object]:
+    """The settings ``--shoot`` implies: the section points, so ``classify``."""
+    return {"classify": True} if getattr(args, "shoot", False) else {}
+
+
+def shoot_summary(result) -> tuple[dict[str, object], str]:
+    """(the ``periodic_orbit`` JSON object, the one-line human summary) for a classified run."""
+    from .periodic import PeriodicOrbit, shoot_from_result
+
+    if not result.ok:
+        orbit = PeriodicOrbit(converged=False, crossings=0, period=math.nan,
+                              section_point=result.final_state * math.nan,
+                              multipliers=result.final_state[:0].astype(complex),
+                              residual=math.nan, iterations=0,
+                              reason=f"the simulation failed: {result.status.message}",
+                              tolerance=math.nan)
+    else:
+        orbit = shoot_from_result(result)
+    return orbit.to_dict(), f"  {orbit.describe()}"
+
+
+# --- continue --------------------------------------------------------------------------------------
+
+def _parameter_value(name: str, text: str, what: str) -> float:
+    """A --from/--to value in SI for --param name (rpm and wob are converted)."""
+    from .units import parse_force, rpm_to_rad_s
+
+    field, unit = PARAMS[name]
+    if unit == "lbf":
+        value = parse_force(text)
+    else:
+        try:
+            value = float(text)
+        except ValueError:
+            raise InputError(f"{what}: malformed number {text!r}") from None
+        if unit == "RPM":
+            value = rpm_to_rad_s(value)
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{what} must be a positive finite {field} value, got {text!r}")
+    return value
+
+
+def cmd_continue(args: argparse.Namespace) -> int:
+    from .periodic import continue_orbit, shoot_from_result
+    from .simulate import resolve, simulate
+    from .store import check_writable, refuse_existing, write_branch
+
+    if args.param not in PARAMS:
+        raise InputError(f"--param {args.param!r}: one of {', '.join(PARAMS)}")
+    field, _ = PARAMS[args.param]
+    start = _parameter_value(args.param, args.start, "--from")
+    stop = _parameter_value(args.param, args.to, "--to")
+    if start == stop:
+        raise InputError("--from and --to are equal")
+    refuse_existing(args.out, args.overwrite)
+    check_writable(args.out)
+    params, settings = resolve(args.scenario, **model_changes(args))
+    params = params.replace(**{field: start})
+    settings = settings.replace(**{**integration_changes(args), "classify": True})
+    run = simulate(params, settings=settings, initial_state=args.ic or (0.0, 0.0, 0.0, 0.0))
+    if not run.ok:
+        raise InputError(f"the seed simulation at {args.param} = {args.start} failed: "
+                         f"{run.status.message}")
+    orbit = shoot_from_result(run)
+    if not orbit.converged:
+        raise InputError(f"no periodic orbit to continue at {args.param} = {args.start}: "
+                         f"{orbit.reason}")
+    progress = None if args.quiet else _progress(field)
+    branch = continue_orbit(orbit, params, settings, field, stop, ds=args.ds,
+                            max_points=args.max_points, progress=progress)
+    spec = {"kind": "branch", "scenario": args.scenario, "param": field, "from": start, "to": stop,
+            "ds": args.ds, "max_points": args.max_points, "params": params.to_dict(),
+            "settings": run.settings.to_dict(), "initial_state": list(run.initial_state)}
+    write_branch(args.out, branch.arrays(), field, {"l_dp": "m", "omega_mr": "rad/s",
+                                                     "F_b": "N"}[field], spec,
+                 _branch_attrs(branch, orbit, run, args), overwrite=args.overwrite)
+    n_special = sum(1 for s in branch.special if s)
+    print(f"drillsweep continue: {len(branch.values)} points in {field} from {start:g} to "
+          f"{branch.values[-1]:g}, {n_special} special points; {branch.stop_reason}; "
+          f"wrote {args.out}")
+    if not branch.reached:
+        print(f"error: the branch stopped early: {branch.stop_reason}", file=sys.stderr)
+        return EXIT_FAILED_POINTS
+    return EXIT_OK
+
+
+def _branch_attrs(branch, orbit, run, args) -> dict[str, object]:
+    from .periodic import TOL_FACTOR
+    from .provenance import canonical_json
+
+    return {"param": branch.param, "crossings": branch.crossings, "stop_reason": branch.stop_reason,
+            "reached": int(branch.reached), "scenario": args.scenario,
+            "params_json": canonical_json(run.params.to_dict()),
+            "settings_json": canonical_json(run.settings.to_dict()),
+            "seed_json": canonical_json({"initial_state": list(run.initial_state),
+                                         "t_end": run.settings.t_end,
+                                         "transient": run.settings.transient,
+                                         "section_point": list(orbit.seed),
+                                         "shot_point": list(orbit.section_point)}),
+            "rtol": run.settings.rtol, "atol": run.settings.atol, "tol_factor": TOL_FACTOR,
+            "ds": args.ds, "method": run.settings.method}
+
+
+def _progress(field: str):
+    def show(branch) -> None:
+        o = branch.orbits[-1]
+        mark = f" {branch.special[-1]}" if branch.special[-1] else ""
+        print(f"  {field} = {branch.values[-1]:.6g}: |mu|max {o.max_multiplier:.6f}, "
+              f"x [{1e3 * o.x_min:.4g}, {1e3 * o.x_max:.4g}] mm, "
+              f"{'stable' if o.stable else 'unstable'}{mark}", file=sys.stderr)
+    return show
+
+
+def add_commands(sub) -> None:
+    """Register ``continue``."""
+    p = sub.add_parser("continue", help="follow a periodic orbit in one parameter (pseudo-"
+                                        "arclength continuation, with stability)",
+                       description="Shoot the periodic orbit of a simulation at --from, then follow "
+                                   "it to --to, stable and unstable, marking folds (F), period "
+                                   "doublings (PD) and Neimark-Sacker points (NS). Exit 0 when it "
+                                   "reached --to, 3 when it stopped early (saved).")
+    add_model_options(p, None)
+    add_integration_options(p)
+    p.add_argument("--param", required=True, choices=tuple(PARAMS),
+                   help="l_dp [m], omega_mr [rad/s], rpm [RPM], F_b [N] or wob [lbf or suffix]")
+    p.add_argument("--from", dest="start", required=True, metavar="VALUE",
+                   help="start value (in --param's unit); the seed simulation runs there")
+    p.add_argument("--to", required=True, metavar="VALUE", help="end value")
+    p.add_argument("--ds", type=positive_float, default=0.02,
+                   help="first arclength step in the scaled variables (0.02)")
+    p.add_argument("--max-points", type=int, default=200, metavar="N", help="at most N points")
+    p.add_argument("--ic", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
+                   help="initial state of the seed simulation (SI; default zeros)")
+    p.add_argument("--out", required=True, metavar="FILE.h5", help="the branch file")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=cmd_continue)
