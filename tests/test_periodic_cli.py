@@ -1,0 +1,141 @@
+"""simulate --shoot and the continue command (subprocesses), and the continuation itself."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from drillsweep import periodic as PO
+from drillsweep.simulate import Settings, simulate
+from drillsweep.store import read_branch
+
+ORBIT_KEYS = {"converged", "crossings", "period", "section_point", "multipliers_abs", "stable",
+              "residual"}
+
+
+def drillsweep(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "drillsweep", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=300, check=False)
+
+
+def assert_one_line_error(stderr, *fragments):
+    lines = stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), stderr
+    assert "Traceback" not in stderr
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+
+
+def test_simulate_shoot_json_carries_the_periodic_orbit(tmp_path):
+    proc = drillsweep("simulate", "--scenario", "length-sweep", "--set", "l_dp=300", "--shoot",
+                      "--json", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    orbit = out["periodic_orbit"]
+    assert ORBIT_KEYS <= set(orbit)
+    assert orbit["converged"] is True and orbit["stable"] is True and orbit["crossings"] == 1
+    assert len(orbit["section_point"]) == 4 and len(orbit["multipliers_abs"]) == 4
+    assert orbit["period"] == pytest.approx(2 * np.pi / 3 / 3.14159, rel=1e-3)
+    assert out["attractor"]["class"] == "periodic"          # --shoot implied --classify
+
+
+def test_simulate_shoot_prints_one_line(tmp_path):
+    proc = drillsweep("simulate", "--scenario", "length-sweep", "--set", "l_dp=300", "--shoot",
+                      cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    lines = [ln for ln in proc.stdout.splitlines() if "periodic orbit" in ln]
+    assert len(lines) == 1
+    assert lines[0].strip().startswith("periodic orbit: exact, 1 crossings, period 0.6666")
+    assert lines[0].strip().endswith(", stable")
+
+
+def test_simulate_shoot_on_a_chaotic_point_says_why(tmp_path):
+    proc = drillsweep("simulate", "--scenario", "length-sweep", "--shoot", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "no periodic orbit: chaotic seed" in proc.stdout
+
+
+def test_continue_reaches_the_end_and_writes_the_branch(tmp_path):
+    out = tmp_path / "b.h5"
+    proc = drillsweep("continue", "--scenario", "frequency-sweep", "--wob", "15000", "--param",
+                      "omega_mr", "--from", "20", "--to", "17", "--quiet", "--out", str(out),
+                      cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    b = read_branch(out)
+    lam = b["parameter"]
+    assert lam[0] == pytest.approx(20.0, rel=1e-9) and lam[-1] == 17.0
+    assert np.all(np.diff(lam) < 0)
+    assert b["attrs"]["reached"] == 1 and b["attrs"]["stop_reason"] == "reached omega_mr = 17"
+    assert np.all(b["stable"] == 1) and np.all(b["residual"] < 1e-8)
+    import xarray as xr
+
+    with xr.open_dataset(out, group="branch", engine="h5netcdf") as ds:
+        assert ds["section_point"].dims == ("point", "component")
+        assert ds["parameter"].attrs["units"] == "rad/s"
+    assert not (tmp_path / "b.h5.tmp").exists()
+
+
+def test_continue_stops_early_with_exit_3_and_saves(tmp_path):
+    """Down in speed at 15000 lbf the in-contact orbit grazes the formation near 5.2 rad/s."""
+    out = tmp_path / "b.h5"
+    proc = drillsweep("continue", "--scenario", "frequency-sweep", "--wob", "15000", "--param",
+                      "rpm", "--from", "60", "--to", "40", "--quiet", "--out", str(out),
+                      cwd=tmp_path)
+    assert proc.returncode == 3, proc.stderr
+    assert_one_line_error(proc.stderr, "stopped early", "loses contact")
+    b = read_branch(out)
+    assert 4.7 < b["parameter"][-1] < 5.6
+    assert b["bit_bounce"][-1] == 1 and np.all(b["bit_bounce"][:-1] == 0)
+
+
+@pytest.mark.parametrize("args, fragments", [
+    (["--param", "mu_e", "--from", "1", "--to", "2"], ["--param"]),
+    (["--param", "l_dp", "--from", "300", "--to", "300"], ["equal"]),
+    (["--param", "l_dp", "--from", "abc", "--to", "300"], ["--from", "abc"]),
+    (["--param", "l_dp", "--from", "780", "--to", "800"], ["chaotic seed"]),
+])
+def test_continue_bad_input_is_one_line_and_exit_2(tmp_path, args, fragments):
+    out = tmp_path / "b.h5"
+    proc = drillsweep("continue", "--scenario", "length-sweep", *args, "--out", str(out),
+                      cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    assert_one_line_error(proc.stderr, *fragments)
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("prev, cur, expected", [
+    ([0.9, 0.99, 0.5, 0.2], [0.9, 1.01, 0.5, 0.2], "F"),
+    ([-0.9, -0.99, 0.5, 0.2], [-0.9, -1.01, 0.5, 0.2], "PD"),
+    ([0.99 * np.exp(1j), 0.99 * np.exp(-1j), 0.5, 0.2],
+     [1.01 * np.exp(1j), 1.01 * np.exp(-1j), 0.5, 0.2], "NS"),
+    ([0.99 * np.exp(1j), 0.99 * np.exp(-1j), 0.5, 0.2],
+     [0.98 * np.exp(1j), 0.98 * np.exp(-1j), 0.5, 0.2], ""),
+])
+def test_special_points_are_named(prev, cur, expected):
+    assert PO._special(np.array(prev, dtype=complex), np.array(cur, dtype=complex),
+                       -1.0, -1.0) == expected
+
+
+def test_a_turning_parameter_is_a_fold():
+    m = np.array([0.5, 0.4, 0.3, 0.2], dtype=complex)
+    assert PO._special(m, m, -1.0, 1.0) == "F"
+
+
+def test_branch_points_are_the_orbits_shot_directly():
+    """Each continued point is a fixed point of P at its own parameter: shooting there anew from
+    a perturbed start lands on it."""
+    settings = Settings(t_end=1500.0, transient=1400.0, classify=True, rtol=1e-10, atol=1e-12)
+    r = simulate("frequency-sweep", settings=settings, F_b=67144.5, omega_mr=20.0)
+    orbit = PO.shoot_from_result(r)
+    branch = PO.continue_orbit(orbit, r.params, r.settings, "omega_mr", 18.0, max_points=50)
+    assert branch.reached and len(branch.values) >= 3
+    k = len(branch.values) // 2
+    lam, u = branch.values[k], branch.orbits[k].section_point
+    direct = PO.shoot(r.params.replace(omega_mr=lam), r.settings, u * (1 + 1e-4), 1)
+    assert direct.converged
+    prob = PO.Problem(r.params, r.settings)
+    assert prob.scaled_norm(direct.section_point - u) / prob.scaled_norm(u) < 1e-7
