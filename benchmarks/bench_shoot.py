@@ -65,6 +65,7 @@ def speed(rows: list[str], n: int) -> None:
     rows += [("| point | simulate 1500 s (classify) | simulate 1500 s (plain) | shoot | "
               "speed-up vs classify / plain | Newton iterations | p |"),
              "|---|---|---|---|---|---|---|"]
+    seeds: list[str] = []
     for label, (name, ch) in POINTS.items():
         st = Settings(t_end=1500.0, transient=1400.0, classify=True)
         plain = st.replace(classify=False)
@@ -75,6 +76,17 @@ def speed(rows: list[str], n: int) -> None:
         rows.append(f"| {label} | {t_cls * 1e3:.1f} ms | {t_plain * 1e3:.1f} ms | "
                     f"{t_shoot * 1e3:.2f} ms | {t_cls / t_shoot:.0f}x / {t_plain / t_shoot:.0f}x | "
                     f"{orbit.iterations} | {orbit.crossings} |")
+        short = Settings(t_end=400.0, transient=380.0, classify=True)
+        t_end_to_end, o = best_of(lambda name=name, ch=ch, st=short: PO.shoot_from_result(
+            simulate(name, settings=st, **ch)), n)
+        gap = PO.Problem(run.params, run.settings).scaled_norm(o.section_point
+                                                               - orbit.section_point)
+        seeds.append(f"| {label} | {t_end_to_end * 1e3:.1f} ms | {t_plain / t_end_to_end:.1f}x | "
+                     f"{o.converged} | {gap:.1e} |")
+    rows += ["", ("Shooting needs a seed. End to end, from a zero start: a 400 s run (window "
+                  "[380, 400) s) and shooting from it, against the plain 1500 s run:"), "",
+             ("| point | 400 s run + shoot | speed-up vs plain 1500 s | converged | "
+              "distance to the orbit shot from 1500 s (scaled) |"), "|---|---|---|---|---|", *seeds]
 
 
 def fd_check(rows: list[str]) -> None:
