@@ -9,6 +9,8 @@ Without ``--figure`` the file's ``kind`` decides: trajectory -> scenario (Figs 2
 trajectory files -> attractors (Fig 11). ``enlargement`` (Fig 10) needs ``--xlim``. ``orbit``
 draws the section points of a sweep made with ``--classify`` (an orbit diagram), coloured by
 attractor class.
+``branch`` draws a branch file of ``continue`` (stable solid, unstable dashed, F / PD / NS marked),
+over the highest x peaks of a sweep file given beside it.
 matplotlib is imported only when the command runs.
 """
 
@@ -24,7 +26,7 @@ from .errors import InputError
 #: Output formats the figure can be written in (by extension).
 FORMATS = ("png", "pdf", "svg")
 FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors",
-           "orbit")  # = plot.FIGURES
+           "orbit", "branch")  # = plot.FIGURES
 
 
 def parse_range(text: str) -> tuple[float, float]:

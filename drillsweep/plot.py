@@ -74,7 +74,8 @@ DOWN_STYLE = {"color": "tab:red", "linestyle": "--"}
 SURFACE_STYLE = {"color": "0.45", "linestyle": ":", "linewidth": 0.9}
 
 #: Figure kinds known to :func:`make_figure` and the ``plot`` subcommand.
-FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors", "orbit")
+FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors", "orbit",
+           "branch")
 
 #: One colour per attractor class, in drillsweep.classify.CLASSES order (Okabe & Ito's
 #: colour-blind-safe palette; "regular, not yet periodic" a lighter blue than periodic).
@@ -1403,6 +1404,8 @@ def natural_figure(kind: str, sweep: str = "") -> str:
         return "scenario"
     if kind == "attractors":
         return "attractors"
+    if kind == "branch":
+        return "branch"
     if kind == "sweep":
         if sweep in ("length", "frequency"):
             return sweep
@@ -1423,7 +1426,9 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
         raise InputError("no input file")
     kinds = [file_kind(p) for p in paths]
     if figure is None:
-        if len(paths) > 1:
+        if len(paths) > 1 and any(k == "branch" for k, _ in kinds):
+            figure = "branch"
+        elif len(paths) > 1:
             if all(k == "trajectory" for k, _ in kinds):
                 figure = "attractors"
             else:
@@ -1433,6 +1438,11 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
             figure = natural_figure(*kinds[0])
     if figure not in FIGURES:
         raise InputError(f"unknown figure {figure!r} (known: {', '.join(FIGURES)})")
+    if figure == "branch":
+        if overlay or all_peaks or rpm_axis:
+            raise InputError("--overlay, --all-peaks and --rpm-axis do not apply to the branch "
+                             "figure (give a sweep file beside the branch file to overlay it)")
+        return figure_branch(paths, groups, xlim=xlim, fig=fig)
     applies = {"xlim": figure != "attractors", "all_peaks": figure in ("length", "enlargement",
                                                                        "frequency"),
                "overlay": figure == "attractors", "rpm_axis": figure in ("frequency", "orbit")}
@@ -1477,3 +1487,98 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
         return figure_enlargement(path, xlim, groups, all_peaks=all_peaks, fig=fig)
     return figure_frequency(path, groups, all_peaks=all_peaks, xlim=xlim, rpm_axis=rpm_axis,
                             fig=fig)
+
+
+# --- continued branches (``continue``): AUTO-style bifurcation diagrams ---------------------------
+#: How each continuation parameter is drawn: (label, scale from SI).
+BRANCH_AXES = {"l_dp": ("drill-pipe length l_dp [m]", 1.0),
+               "omega_mr": ("rotary speed omega_mr [rad/s]", 1.0),
+               "F_b": ("weight on bit F_b [kN]", 1e-3)}
+SPECIAL_MARKERS = {"F": "s", "PD": "D", "NS": "^"}
+
+
+def plot_branch(ax, branch: Mapping, *, color: str = "tab:blue", label: str | None = None) -> dict:
+    """Draw one branch (from :func:`drillsweep.store.read_branch`): the highest x over the period
+    [mm] against the parameter, stable stretches solid, unstable dashed, special points marked
+    and labelled (F fold, PD period doubling, NS Neimark-Sacker). Returns the artists by role."""
+    param = str(branch["attrs"].get("param", "l_dp"))
+    scale = BRANCH_AXES.get(param, (param, 1.0))[1]
+    lam = np.asarray(branch["parameter"], dtype=float) * scale
+    y = np.asarray(branch["x_max"], dtype=float) * 1e3
+    stable = np.asarray(branch["stable"], dtype=bool)
+    out: dict = {"stable": [], "unstable": [], "special": []}
+    start = 0
+    for k in range(1, lam.size + 1):
+        if k == lam.size or stable[k] != stable[start]:
+            stop = min(k + 1, lam.size)          # share the joining point: no gap in the curve
+            kind = "stable" if stable[start] else "unstable"
+            (line,) = ax.plot(lam[start:stop], y[start:stop], color=color,
+                              linestyle="-" if stable[start] else "--", linewidth=1.2,
+                              label=label if start == 0 else None, gid=f"branch_{kind}")
+            out[kind].append(line)
+            start = k
+    special = [s.decode() if isinstance(s, bytes) else str(s) for s in branch["special"]]
+    for k, name in enumerate(special):
+        if name:
+            (mk,) = ax.plot(lam[k], y[k], linestyle="none", marker=SPECIAL_MARKERS.get(name, "o"),
+                            markersize=6, markerfacecolor="white", markeredgecolor=color,
+                            gid=f"special_{name}")
+            ax.annotate(name, (lam[k], y[k]), textcoords="offset points", xytext=(4, 4),
+                        fontsize=8, color=color)
+            out["special"].append(mk)
+    return out
+
+
+def figure_branch(paths: Sequence[str | os.PathLike], groups: Sequence[str] | None = None, *,
+                  xlim: tuple[float, float] | None = None, fig=None):
+    """One or more branch files, optionally over a sweep file's highest x peaks (grey dots): the
+    AUTO-style picture of which attractors coexist where the sweep jumps."""
+    from .store import read_branch
+
+    branches, sweeps = [], []
+    for p in paths:
+        kind, _ = file_kind(p)
+        if kind == "branch":
+            branches.append((p, read_branch(p)))
+        elif kind == "sweep":
+            sweeps.append(p)
+        else:
+            raise InputError(f"the branch figure takes branch files and sweep files; {p} is a "
+                             f"{kind} file")
+    if not branches:
+        raise InputError("the branch figure needs a branch file (from `drillsweep continue`)")
+    params = {str(b["attrs"].get("param")) for _, b in branches}
+    if len(params) > 1:
+        raise InputError(f"the branches follow different parameters: {', '.join(sorted(params))}")
+    param = params.pop()
+    fig = _new_figure(fig, (8.0, 4.8))
+    ax = fig.add_subplot(1, 1, 1)
+    axis_label, scale = BRANCH_AXES.get(param, (param, 1.0))
+    for p in sweeps:
+        sweep = read_sweep(p)
+        coordinate = "l_dp" if sweep.sweep == "length" else "omega_mr"
+        if coordinate != param:
+            raise InputError(f"{p} is a {sweep.sweep} sweep; the branch follows {param}")
+        for line in sweep.select(groups):
+            ax.plot(line.coord * scale, line.highest("x") * 1e3, linestyle="none", marker="o",
+                    markersize=2.5, color="0.55", label=f"sweep {line.name}", gid="sweep_points")
+    colors = ("tab:blue", "tab:red", "tab:green", "tab:purple")
+    for i, (p, b) in enumerate(branches):
+        plot_branch(ax, b, color=colors[i % len(colors)], label=f"branch {Path(p).name}")
+    ax.set_xlabel(axis_label)
+    ax.set_ylabel("highest x over the period [mm]")
+    if xlim is not None:
+        ax.set_xlim(*xlim)
+    from matplotlib.lines import Line2D
+
+    handles, _ = ax.get_legend_handles_labels()
+    handles += [Line2D([], [], color="black", linestyle="-", label="stable"),
+                Line2D([], [], color="black", linestyle="--", label="unstable")]
+    handles += [Line2D([], [], linestyle="none", marker=m, markerfacecolor="white",
+                       markeredgecolor="black", label=n) for n, m in SPECIAL_MARKERS.items()]
+    ax.legend(handles=handles, fontsize=8, loc="best")
+    b0 = branches[0][1]["attrs"]
+    ax.set_title(f"periodic orbits continued in {param} ({b0.get('scenario', '')}, "
+                 f"{int(b0.get('crossings', 1))} lobe passage(s) per period)\n"
+                 f"end: {b0.get('stop_reason', '')}", fontsize=9)
+    return fig

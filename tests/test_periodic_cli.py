@@ -139,3 +139,51 @@ def test_branch_points_are_the_orbits_shot_directly():
     assert direct.converged
     prob = PO.Problem(r.params, r.settings)
     assert prob.scaled_norm(direct.section_point - u) / prob.scaled_norm(u) < 1e-7
+
+
+def _synthetic_branch(path, stable, special):
+    from drillsweep.store import BRANCH_VARIABLES, write_branch
+
+    n = len(stable)
+    arrays = {name: np.zeros((n, 4)) if name in ("section_point", "multipliers_real",
+                                                   "multipliers_imag", "multipliers_abs")
+              else np.zeros(n) for name in BRANCH_VARIABLES}
+    arrays["parameter"] = np.linspace(10.0, 5.0, n)
+    arrays["x_max"] = np.linspace(2e-3, 4e-3, n)
+    arrays["stable"] = np.array(stable, dtype=np.int8)
+    arrays["special"] = np.array(special, dtype="S2")
+    write_branch(path, arrays, "omega_mr", "rad/s", {"kind": "branch"},
+                 {"param": "omega_mr", "crossings": 1, "stop_reason": "test", "scenario": "x"})
+
+
+def test_branch_figure_draws_stable_solid_unstable_dashed_and_the_special_points(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from drillsweep.plot import make_figure
+
+    path = tmp_path / "b.h5"
+    _synthetic_branch(path, [1, 1, 1, 0, 0, 1], ["", "", "", "NS", "", "F"])
+    fig = make_figure([path])
+    ax = fig.axes[0]
+    solid = [ln for ln in ax.lines if ln.get_gid() == "branch_stable"]
+    dashed = [ln for ln in ax.lines if ln.get_gid() == "branch_unstable"]
+    assert len(solid) == 2 and len(dashed) == 1
+    assert all(ln.get_linestyle() == "-" for ln in solid) and dashed[0].get_linestyle() == "--"
+    assert dashed[0].get_xdata().size == 3            # points 3, 4 and the join to point 5
+    specials = sorted(ln.get_gid() for ln in ax.lines if ln.get_gid().startswith("special_"))
+    assert specials == ["special_F", "special_NS"]
+
+
+def test_branch_figure_refuses_a_sweep_of_the_other_coordinate(tmp_path):
+    from drillsweep.errors import InputError
+    from drillsweep.plot import make_figure
+
+    path = tmp_path / "b.h5"
+    _synthetic_branch(path, [1, 1], ["", ""])
+    with pytest.raises(InputError, match="trajectory"):
+        traj = tmp_path / "t.h5"
+        subprocess.run([sys.executable, "-m", "drillsweep", "simulate", "--scenario", "normal",
+                        "--t-end", "1", "--transient", "0", "--save", str(traj)], check=True,
+                       capture_output=True)
+        make_figure([path, traj], "branch")
