@@ -6,8 +6,8 @@ so ``--help`` is instant.
 
 The commands come in families, one module each, all built on :mod:`drillsweep.options`:
 ``cli_simulate`` (params, simulate), ``cli_sweep`` (length, frequency, attractors, merge, info),
-``cli_map`` (map, basins, fractions), ``cli_run`` (run: TOML specs of any of them) and
-``cli_plot`` (plot). This module only assembles them.
+``cli_map`` (map, basins, fractions), ``cli_periodic`` (continue; simulate's --shoot),
+``cli_run`` (run: TOML specs of any of them) and ``cli_plot`` (plot). This module only assembles them.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from .options import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, Parser
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__, cli_map, cli_plot, cli_run, cli_simulate, cli_sweep
+    from . import __version__, cli_map, cli_periodic, cli_plot, cli_run, cli_simulate, cli_sweep
 
     parser = Parser(prog="drillsweep", description=(
         "Drill-string stick-slip and bit-bounce: simulate the two-DOF axial-torsional model and "
@@ -32,6 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_simulate.add_commands(sub)
     cli_sweep.add_commands(sub)
     cli_map.add_commands(sub)
+    cli_periodic.add_commands(sub)
     cli_run.add_commands(sub, build_parser)
     cli_plot.add_commands(sub)
     return parser

@@ -12,6 +12,8 @@ draws the section points of a sweep made with ``--classify`` (an orbit diagram),
 attractor class. The grid files of ``map``, ``basins`` and ``fractions`` are drawn as the figure
 of the same name: the regime map (``--quantity severity`` or ``attractor_class`` colours it by
 those instead), the basins of attraction, the stacked attractor fractions.
+``branch`` draws a branch file of ``continue`` (stable solid, unstable dashed, F / PD / NS marked),
+over the highest x peaks of a sweep file given beside it.
 matplotlib is imported only when the command runs.
 """
 
@@ -27,7 +29,7 @@ from .errors import InputError
 #: Output formats the figure can be written in (by extension).
 FORMATS = ("png", "pdf", "svg")
 FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors",
-           "orbit", "map", "basins", "fractions")  # = plot.FIGURES
+           "orbit", "map", "basins", "fractions", "branch")  # = plot.FIGURES
 MAP_QUANTITIES = ("regime", "severity", "attractor_class")  # = plot.MAP_QUANTITIES
 
 

@@ -1,0 +1,638 @@
+"""Periodic orbits found directly: shooting on the lobe-passage section and their Floquet multipliers.
+
+The model is an autonomous flow in (x, x_dot, theta, phi_dot, psi), theta = phi_mr - phi,
+psi = n_b phi mod 2 pi (MODEL-NOTES §6), and psi = 0 crossed with phi_dot > 0 is a Poincaré
+section. A point of it is u = (x, x_dot, theta, phi_dot) [m, m/s, rad, rad/s]. The kernel's
+:func:`drillsweep._kernel.return_map` integrates from u to the p-th lobe passage and returns
+P^p(u), the time T it took, and DP^p(u) from the fundamental matrix of the variational equations,
+projected onto the section (the crossing-time perturbation removed).
+
+:func:`shoot` solves F(u) = P^p(u) - u = 0 by Newton's method with (DP^p - I) solves, damped by
+backtracking on the residual in the scaled norm of :func:`_kernel.tangent_scales` (x / s_0,
+x_dot / (s_0 omega_a), theta / 1 rad, phi_dot / omega_t). It has converged when that scaled
+residual is below rtol and the Newton correction it gives, the estimated distance to the fixed
+point, below ``TOL_FACTOR * rtol`` (:func:`tolerance`): the return map is only as accurate as
+the integration (its noise floor, measured, is 0.005-0.2 rtol in this norm), so asking for less
+than about rtol is asking for noise.
+
+The Floquet multipliers are the four eigenvalues of DP^p in u. The section is four-dimensional
+(the fifth direction of the flow, along the orbit, has the trivial multiplier 1 and is removed by
+the section), so all four are nontrivial: the orbit is stable when all four lie inside the unit
+circle. For a periodic orbit of this lightly damped model they lie close to it (|mu| ~ exp(-c_t T
+/ 2 I_t), 0.98-0.999 per lobe passage).
+
+Shooting fails, and says why (:attr:`PeriodicOrbit.reason`), where there is no isolated periodic
+orbit to find or the return map is not smooth enough for Newton: a chaotic point has none, a torus
+(quasi-periodic motion) has none isolated, and an orbit through stick phases is stiff: the
+friction slope gives a contraction of about exp(-2e5 t_stick), so DP^p is nearly singular in the
+sticking directions and the map has kinks where the stick set appears (docs/MODEL.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import _kernel as K
+from .errors import InputError
+from .params import Coefficients, Params, derive
+from .simulate import METHODS, Settings, Status, kernel_params
+
+SECTION_NAMES = ("x", "x_dot", "theta", "phi_dot")
+SECTION_UNITS = ("m", "m/s", "rad", "rad/s")
+
+#: Converged when the scaled residual |P^p(u) - u| (norm of tangent_scales) is below rtol and the
+#: distance to the fixed point it implies, the scaled Newton correction |(DP - I)^-1 (P(u) - u)|,
+#: below TOL_FACTOR * rtol. The second test matters: the multipliers lie near the unit circle
+#: (1 - |mu| ~ 0.002-0.02), so a small residual alone can leave u far from the orbit.
+TOL_FACTOR = 100.0
+#: Newton iterations before giving up.
+MAX_ITERATIONS = 20
+#: Step halvings of the damped Newton step before giving up.
+MAX_HALVINGS = 10
+#: t_max of one return: this many times the time of the p lobe passages at the table's speed.
+RETURN_TIME_FACTOR = 20.0
+#: shoot_from_result: periods tried (when the window has none) are 1..P_MAX, best return first ...
+P_MAX = 16
+#: ... and at most this many of them.
+MAX_CANDIDATES = 3
+#: minimal_period: a divisor q of p is tried when |P^q(u) - u| < REDUCE_FACTOR x tolerance.
+REDUCE_FACTOR = 1e4
+
+
+@dataclass(frozen=True)
+class ReturnMap:
+    """One evaluation of P^p at u: the point reached, the time, DP^p (or None) and the observers
+    of the kernel over [0, T] (float64[N_OBS])."""
+
+    point: np.ndarray
+    time: float
+    jacobian: np.ndarray | None
+    status: int
+    obs: np.ndarray
+
+    @property
+    def ok(self) -> bool:
+        return self.status == K.STATUS_OK
+
+
+class Problem:
+    """A parameter set and settings prepared for the kernel's return map (SI)."""
+
+    def __init__(self, params: Params, settings: Settings):
+        self.params = params
+        self.settings = settings.resolved(params)
+        self.coefficients: Coefficients = derive(params)
+        self.p = kernel_params(self.coefficients, 0.0, self.settings.transition)
+        self.scales = np.empty(4)
+        K.tangent_scales(self.p, self.scales)
+        c = self.coefficients
+        self.lobe_time = 2.0 * math.pi / (c.n_b * c.omega_mr)   # [s] one lobe at table speed
+
+    @property
+    def tolerance(self) -> float:
+        return tolerance(self.settings.rtol)
+
+    def evaluate(self, u: np.ndarray, crossings: int, jacobian: bool = True) -> ReturnMap:
+        """P^p(u), its time and (with ``jacobian``) DP^p(u)."""
+        s = self.settings
+        u_out = np.empty(4)
+        jac = np.empty((4, 4))
+        obs = np.empty(K.N_OBS)
+        t_max = RETURN_TIME_FACTOR * crossings * self.lobe_time
+        code = K.return_map(METHODS[s.method], self.p, np.ascontiguousarray(u, dtype=np.float64),
+                            int(crossings), float(t_max), float(s.rtol), float(s.atol),
+                            float(s.max_step), int(s.max_steps), float(s.stick_threshold),
+                            bool(jacobian), u_out, jac, obs)
+        return ReturnMap(point=u_out, time=float(obs[K.O_T_FINAL]),
+                         jacobian=jac if jacobian else None, status=int(code), obs=obs)
+
+    def scaled_norm(self, v: np.ndarray) -> float:
+        return float(np.linalg.norm(np.asarray(v) / self.scales))
+
+
+def tolerance(rtol: float) -> float:
+    """The scaled Newton correction below which :func:`shoot` has converged: TOL_FACTOR x rtol
+    (the residual must be below rtol as well)."""
+    return TOL_FACTOR * rtol
+
+
+@dataclass(frozen=True)
+class PeriodicOrbit:
+    """The outcome of :func:`shoot`: a periodic orbit of the section map, or why there is none.
+
+    ``period`` [s] is the time of the ``crossings`` lobe passages; ``section_point`` is
+    (x [m], x_dot [m/s], theta [rad], phi_dot [rad/s]) at psi = 0; ``multipliers`` the four
+    eigenvalues of DP^p (all nontrivial, see the module docstring); ``residual`` the scaled
+    |P^p(u) - u| at the last iterate. The observables are over exactly one period of the orbit,
+    from the kernel's observers on the dense output (as :func:`drillsweep.simulate` takes them).
+    """
+
+    converged: bool
+    crossings: int
+    period: float
+    section_point: np.ndarray
+    multipliers: np.ndarray
+    residual: float
+    iterations: int
+    reason: str
+    tolerance: float
+    x_max: float = math.nan
+    x_min: float = math.nan
+    phidot_max: float = math.nan
+    phidot_min: float = math.nan
+    twist_mean: float = math.nan
+    twist_amplitude: float = math.nan
+    gap_min: float = math.nan
+    stick_slip: bool = False
+    bit_bounce: bool = False
+    wall_time: float = 0.0
+    rhs_evals: int = 0
+    seed: np.ndarray = field(default_factory=lambda: np.full(4, np.nan), repr=False)
+
+    @property
+    def multipliers_abs(self) -> np.ndarray:
+        return np.abs(self.multipliers)
+
+    @property
+    def stable(self) -> bool:
+        """All four multipliers inside the unit circle (False when not converged)."""
+        return bool(self.converged and self.multipliers.size
+                    and np.all(self.multipliers_abs < 1.0))
+
+    @property
+    def max_multiplier(self) -> float:
+        return float(np.max(self.multipliers_abs)) if self.multipliers.size else math.nan
+
+    def to_dict(self) -> dict[str, object]:
+        """The JSON form (``simulate --shoot --json``'s ``periodic_orbit`` object)."""
+        return {
+            "converged": self.converged, "crossings": self.crossings, "period": self.period,
+            "section_point": [float(v) for v in self.section_point],
+            "multipliers_abs": [float(v) for v in self.multipliers_abs],
+            "stable": self.stable, "residual": self.residual,
+            "multipliers": [[float(m.real), float(m.imag)] for m in self.multipliers],
+            "iterations": self.iterations, "reason": self.reason, "tolerance": self.tolerance,
+            "x_max": self.x_max, "x_min": self.x_min, "phidot_max": self.phidot_max,
+            "phidot_min": self.phidot_min, "twist_mean": self.twist_mean,
+            "twist_amplitude": self.twist_amplitude, "gap_min": self.gap_min,
+            "stick_slip": self.stick_slip, "bit_bounce": self.bit_bounce,
+            "seed": [float(v) for v in self.seed], "wall_time": self.wall_time,
+            "rhs_evals": self.rhs_evals,
+        }
+
+    def describe(self) -> str:
+        """One line for the human summary."""
+        if not self.converged:
+            return f"no periodic orbit: {self.reason}"
+        return (f"periodic orbit: exact, {self.crossings} crossings, period {self.period:.6g} s, "
+                f"|μ|max = {self.max_multiplier:.6f}, {'stable' if self.stable else 'unstable'}")
+
+
+def _failure(reason: str, crossings: int, u: np.ndarray, residual: float, iterations: int,
+             tol: float, seed: np.ndarray, wall: float = 0.0, rhs: int = 0) -> PeriodicOrbit:
+    return PeriodicOrbit(converged=False, crossings=crossings, period=math.nan,
+                         section_point=np.asarray(u, dtype=float).copy(),
+                         multipliers=np.empty(0, dtype=complex), residual=residual,
+                         iterations=iterations, reason=reason, tolerance=tol, wall_time=wall,
+                         rhs_evals=rhs, seed=np.asarray(seed, dtype=float).copy())
+
+
+def _orbit(rm: ReturnMap, u: np.ndarray, crossings: int, residual: float, iterations: int,
+           tol: float, seed: np.ndarray, wall: float, rhs: int) -> PeriodicOrbit:
+    """The converged orbit with its multipliers and its observables over one period."""
+    o = rm.obs
+    window = o[K.O_WINDOW]
+    return PeriodicOrbit(
+        converged=True, crossings=crossings, period=rm.time, section_point=u.copy(),
+        multipliers=np.linalg.eigvals(rm.jacobian), residual=residual, iterations=iterations,
+        reason="", tolerance=tol, x_max=float(o[K.O_X_MAX]), x_min=float(o[K.O_X_MIN]),
+        phidot_max=float(o[K.O_PD_MAX]), phidot_min=float(o[K.O_PD_MIN]),
+        twist_mean=float(o[K.O_TW_INT] / window),
+        twist_amplitude=float(0.5 * (o[K.O_TW_MAX] - o[K.O_TW_MIN])),
+        gap_min=float(o[K.O_G_MIN]), stick_slip=bool(o[K.O_STICK_FLAG]),
+        bit_bounce=bool(o[K.O_BOUNCE_FLAG]), wall_time=wall, rhs_evals=rhs,
+        seed=np.asarray(seed, dtype=float).copy())
+
+
+def _map_failure(rm: ReturnMap, crossings: int) -> str:
+    if rm.status == K.STATUS_NO_RETURN:
+        return (f"no return: no {crossings}-th lobe passage within {rm.time:.4g} s (the bit "
+                "sticks or turns back)")
+    return f"integration failed: {Status(rm.status).message}"
+
+
+def _newton_step(prob: Problem, rm: ReturnMap, u: np.ndarray) -> np.ndarray | None:
+    """The Newton correction delta of (DP - I) delta = -(P(u) - u), solved in scaled variables;
+    None when DP - I is singular (a multiplier at +1)."""
+    sc = prob.scales
+    a = (rm.jacobian - np.eye(4)) * sc[None, :] / sc[:, None]
+    b = -(rm.point - u) / sc
+    try:
+        d = np.linalg.solve(a, b)
+    except np.linalg.LinAlgError:
+        return None
+    if not np.all(np.isfinite(d)) or np.linalg.cond(a) > 1e14:
+        return None
+    return d * sc
+
+
+def shoot(params: Params, settings: Settings, seed_u, crossings: int) -> PeriodicOrbit:
+    """Newton on F(u) = P^p(u) - u from ``seed_u`` = (x, x_dot, theta, phi_dot) at psi = 0.
+
+    Args:
+        params: the model (SI); settings: the integration settings (rtol, atol, max_step, method,
+            stick threshold, transition) used for every return.
+        seed_u: the starting section point (SI).
+        crossings: p, the period in lobe passages.
+
+    Returns:
+        a :class:`PeriodicOrbit`; one that did not converge says why in ``reason``.
+    """
+    if isinstance(crossings, bool) or not isinstance(crossings, (int, np.integer)) or crossings < 1:
+        raise InputError(f"crossings must be a positive integer, got {crossings!r}")
+    seed = np.asarray(seed_u, dtype=np.float64)
+    if seed.shape != (4,) or not np.all(np.isfinite(seed)):
+        raise InputError(f"seed must be four finite numbers (x, x_dot, theta, phi_dot), got "
+                         f"{seed_u!r}")
+    if not seed[3] > 0.0:
+        raise InputError(f"seed phi_dot must be positive (a lobe passage), got {seed[3]!r} rad/s")
+    return _shoot(Problem(params, settings), seed, int(crossings))
+
+
+def _shoot(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
+    start = time.perf_counter()
+    tol = prob.tolerance
+    u = seed.copy()
+    rhs = 0
+    rm = prob.evaluate(u, p)
+    rhs += int(rm.obs[K.O_N_RHS])
+    if not rm.ok:
+        return _failure(_map_failure(rm, p), p, u, math.nan, 0, tol, seed,
+                        time.perf_counter() - start, rhs)
+    r = prob.scaled_norm(rm.point - u)
+    sticks = bool(rm.obs[K.O_STICK_FLAG])
+    for it in range(MAX_ITERATIONS + 1):
+        d = _newton_step(prob, rm, u)
+        if d is None:
+            return _failure("DP - I is singular: a multiplier at +1 (a fold)", p, u, r, it, tol,
+                            seed, time.perf_counter() - start, rhs)
+        if r < prob.settings.rtol and prob.scaled_norm(d) < tol:
+            return _orbit(rm, u, p, r, it, tol, seed, time.perf_counter() - start, rhs)
+        if it == MAX_ITERATIONS:
+            break
+        lam = 1.0
+        for _ in range(MAX_HALVINGS + 1):
+            trial = u + lam * d
+            rm_t = prob.evaluate(trial, p) if trial[3] > 0.0 else None
+            if rm_t is not None:
+                rhs += int(rm_t.obs[K.O_N_RHS])
+                if rm_t.ok:
+                    r_t = prob.scaled_norm(rm_t.point - trial)
+                    if r_t < r:
+                        break
+            lam *= 0.5
+        else:
+            why = ("orbit sticks: stiff" if sticks else
+                   "damped Newton could not reduce the residual (a torus or chaos near the seed?)")
+            return _failure(f"{why}; residual {r:.3g} after {it} iterations", p, u, r, it, tol,
+                            seed, time.perf_counter() - start, rhs)
+        u, rm, r = trial, rm_t, r_t
+        sticks = sticks or bool(rm.obs[K.O_STICK_FLAG])
+    why = "orbit sticks: stiff; " if sticks else ""
+    return _failure(f"{why}no convergence in {MAX_ITERATIONS} iterations (residual {r:.3g}, "
+                    f"tolerance {tol:.3g})", p, u, r, MAX_ITERATIONS, tol, seed,
+                    time.perf_counter() - start, rhs)
+
+
+def shoot_from_result(result, p_max: int = P_MAX) -> PeriodicOrbit:
+    """Shoot from the last section point of a ``simulate(..., classify=True)`` Result.
+
+    A chaotic window is refused (reason "chaotic seed"). The period tried is the one the window
+    repeats with (``result.attractor.period``); without one, the p in 1..p_max with the smallest
+    return distance |s[-1] - s[-1-p]| (scaled by :func:`drillsweep.classify.section_scales`)
+    first, then the next best, at most MAX_CANDIDATES of them; the first that converges is
+    returned, else the failure of the best candidate.
+    """
+    if not result.settings.classify:
+        raise InputError("shooting needs the section points: simulate with classify=True")
+    att = result.attractor
+    prob = Problem(result.params, result.settings)
+    tol = prob.tolerance
+    sec = np.asarray(result.sections, dtype=np.float64)
+    seed = sec[-1, 1:] if sec.shape[0] else np.full(4, np.nan)
+    if att.kind == "chaotic":
+        return _failure(f"chaotic seed (largest exponent {att.lyapunov:+.3g} 1/s)", 0, seed,
+                        math.nan, 0, tol, seed)
+    if sec.shape[0] < 2:
+        return _failure(f"too few lobe passages in the window to seed ({sec.shape[0]})", 0, seed,
+                        math.nan, 0, tol, seed)
+    candidates = [att.period] if att.period else _candidate_periods(sec[:, 1:], result, p_max)
+    first = None
+    for p in candidates:
+        orbit = _shoot(prob, seed, int(p))
+        if orbit.converged:
+            return minimal_period(prob, orbit)
+        first = first or orbit
+    return first
+
+
+def minimal_period(prob: Problem, orbit: PeriodicOrbit) -> PeriodicOrbit:
+    """The orbit with its least period: a fixed point of P^p is one of P^q for every multiple p
+    of its true period q (its multipliers then the q-th's to the power p/q). For each divisor q
+    of p, smallest first, where |P^q(u) - u| is within REDUCE_FACTOR x the tolerance, Newton is
+    restarted with q from u and its orbit returned if it converges."""
+    p = orbit.crossings
+    for q in range(1, p):
+        if p % q:
+            continue
+        rm = prob.evaluate(orbit.section_point, q, jacobian=False)
+        gap = prob.scaled_norm(rm.point - orbit.section_point) if rm.ok else math.inf
+        if gap < REDUCE_FACTOR * orbit.tolerance:
+            shorter = _shoot(prob, orbit.section_point, q)
+            if shorter.converged:
+                return replace(shorter, seed=orbit.seed)
+    return orbit
+
+
+def _candidate_periods(points: np.ndarray, result, p_max: int) -> list[int]:
+    """The periods 1..p_max ordered by the scaled return distance of the last point."""
+    from .classify import section_scales
+
+    c = result.coefficients
+    scales = section_scales(c.s_0, c.n_b, c.omega_mr)
+    n = points.shape[0]
+    dist = {p: float(np.max(np.abs(points[-1] - points[-1 - p]) / scales))
+            for p in range(1, min(p_max, n - 1) + 1)}
+    return sorted(dist, key=dist.get)[:MAX_CANDIDATES]
+
+
+# --- pseudo-arclength continuation of a periodic orbit in one parameter --------------------------
+#: The parameters a branch can follow (Params fields, SI).
+CONTINUATION_PARAMS = ("l_dp", "omega_mr", "F_b")
+#: Corrector: Newton iterations per point, and the relative step of dF/dlambda's central difference.
+CORRECTOR_ITERATIONS = 8
+#: ... and it fails when an iterate lies further than this many steps ds from the predictor.
+CORRECTOR_REACH = 2.0
+DLAMBDA_REL = 1e-6
+#: Step control: grow ds by DS_GROW after an easy point (<= 3 iterations), shrink by DS_SHRINK on a
+#: failed corrector; stop below DS_MIN_FACTOR x the first step.
+DS_GROW = 1.5
+DS_SHRINK = 0.5
+DS_MIN_FACTOR = 1e-3
+#: A multiplier counts as complex when |Im mu| > COMPLEX_TOL |mu|.
+COMPLEX_TOL = 1e-8
+
+
+@dataclass
+class Branch:
+    """A continued branch: one row per point (SI; lambda in the parameter's SI unit)."""
+
+    param: str
+    crossings: int
+    values: list = field(default_factory=list)         # lambda [SI]
+    orbits: list = field(default_factory=list)         # PeriodicOrbit per point
+    special: list = field(default_factory=list)        # "", "F", "PD", "NS" (between k-1 and k)
+    tangent_dlambda: list = field(default_factory=list)
+    stop_reason: str = ""
+    reached: bool = False
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The branch as arrays over points (the HDF5 layout)."""
+        o = self.orbits
+        mult = np.array([orb.multipliers for orb in o]).reshape(len(o), 4)
+        return {
+            "parameter": np.array(self.values, dtype=float),
+            "section_point": np.array([orb.section_point for orb in o]).reshape(len(o), 4),
+            "period": np.array([orb.period for orb in o]),
+            "multipliers_real": mult.real.copy(), "multipliers_imag": mult.imag.copy(),
+            "multipliers_abs": np.abs(mult),
+            "stable": np.array([orb.stable for orb in o], dtype=np.int8),
+            "residual": np.array([orb.residual for orb in o]),
+            "x_max": np.array([orb.x_max for orb in o]), "x_min": np.array([orb.x_min for orb in o]),
+            "phidot_max": np.array([orb.phidot_max for orb in o]),
+            "phidot_min": np.array([orb.phidot_min for orb in o]),
+            "gap_min": np.array([orb.gap_min for orb in o]),
+            "stick_slip": np.array([orb.stick_slip for orb in o], dtype=np.int8),
+            "bit_bounce": np.array([orb.bit_bounce for orb in o], dtype=np.int8),
+            "special": np.array(self.special, dtype="S2"),
+            "tangent_dlambda": np.array(self.tangent_dlambda, dtype=float),
+        }
+
+
+def _special(prev: np.ndarray, cur: np.ndarray, dl_prev: float, dl_cur: float) -> str:
+    """The special point between two consecutive points, from their multipliers: a fold (a real
+    multiplier through +1: det(DP - I) changes sign, or the parameter's tangent turns), a period
+    doubling (a real one through -1: det(DP + I) changes sign), or a Neimark-Sacker point (the
+    complex multipliers outside the unit circle change in number)."""
+    def n_complex_out(m):
+        return int(np.sum((np.abs(m.imag) > COMPLEX_TOL * np.abs(m)) & (np.abs(m) > 1.0)))
+
+    if np.prod(prev - 1.0).real * np.prod(cur - 1.0).real < 0.0 or dl_prev * dl_cur < 0.0:
+        return "F"
+    if np.prod(prev + 1.0).real * np.prod(cur + 1.0).real < 0.0:
+        return "PD"
+    if n_complex_out(prev) != n_complex_out(cur):
+        return "NS"
+    return ""
+
+
+class _Continuation:
+    """Pseudo-arclength continuation in z = (u / scales, lambda / lambda_scale)."""
+
+    def __init__(self, params: Params, settings: Settings, param: str, crossings: int):
+        if param not in CONTINUATION_PARAMS:
+            raise InputError(f"cannot continue in {param!r} (known: "
+                             f"{', '.join(CONTINUATION_PARAMS)})")
+        self.params, self.settings, self.param, self.p = params, settings, param, crossings
+        self.base = Problem(params, settings)
+        self.scales = self.base.scales.copy()       # fixed along the branch
+        self.lam_scale = abs(getattr(params, param))
+        self._cache: dict[float, Problem] = {}
+
+    def problem(self, lam: float) -> Problem:
+        """The Problem at parameter lam (an InputError if lam is outside the preset's validity)."""
+        if lam not in self._cache:
+            self._cache.clear()
+            self._cache[lam] = Problem(self.params.replace(**{self.param: float(lam)}),
+                                       self.settings)
+        return self._cache[lam]
+
+    def residual(self, u: np.ndarray, lam: float, jacobian: bool):
+        """(F scaled, ReturnMap) at (u, lam)."""
+        rm = self.problem(lam).evaluate(u, self.p, jacobian)
+        return (rm.point - u) / self.scales, rm
+
+    def jacobian(self, u: np.ndarray, lam: float, rm: ReturnMap) -> np.ndarray | None:
+        """The 4 x 5 Jacobian of F in z: (DP - I) scaled, and dF/dlambda by central differences."""
+        d = DLAMBDA_REL * self.lam_scale
+        plus = self.problem(lam + d).evaluate(u, self.p, False)
+        minus = self.problem(lam - d).evaluate(u, self.p, False)
+        if not (plus.ok and minus.ok):
+            return None
+        a = np.empty((4, 5))
+        a[:, :4] = (rm.jacobian - np.eye(4)) * self.scales[None, :] / self.scales[:, None]
+        a[:, 4] = (plus.point - minus.point) / (2.0 * d) / self.scales * self.lam_scale
+        return a
+
+    def tangent(self, a: np.ndarray, previous: np.ndarray) -> np.ndarray:
+        """The unit null vector of a, oriented along ``previous``."""
+        t = np.linalg.svd(a)[2][-1]
+        return t if float(t @ previous) >= 0.0 else -t
+
+    def correct(self, z_pred: np.ndarray, tan: np.ndarray, ds: float):
+        """Newton on (F(z), tan . (z - z_pred)) = 0: (z, ReturnMap, a, iterations), or None when
+        it fails or wanders further than CORRECTOR_REACH x ds from the predictor."""
+        z = z_pred.copy()
+        tol = self.base.tolerance
+        for it in range(1, CORRECTOR_ITERATIONS + 1):
+            u, lam = z[:4] * self.scales, z[4] * self.lam_scale
+            if not u[3] > 0.0 or np.linalg.norm(z - z_pred) > CORRECTOR_REACH * ds:
+                return None
+            try:
+                f, rm = self.residual(u, lam, True)
+            except InputError:      # an iterate outside the preset's validity
+                return None
+            if not rm.ok:
+                return None
+            try:
+                a = self.jacobian(u, lam, rm)
+            except InputError:
+                return None
+            if a is None:
+                return None
+            m = np.vstack([a, tan[None, :]])
+            rhs = -np.concatenate([f, [float(tan @ (z - z_pred))]])
+            try:
+                dz = np.linalg.solve(m, rhs)
+            except np.linalg.LinAlgError:
+                return None
+            z = z + dz
+            if np.linalg.norm(f) < self.settings.rtol and np.linalg.norm(dz) < tol:
+                u, lam = z[:4] * self.scales, z[4] * self.lam_scale
+                f, rm = self.residual(u, lam, True)
+                return (z, rm, self.jacobian(u, lam, rm), it) if rm.ok else None
+        return None
+
+
+def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, param: str,
+                   to: float, ds: float | None = None, max_points: int = 200,
+                   progress=None) -> Branch:
+    """Follow ``orbit`` (converged at ``params``) in ``param`` towards ``to`` (SI).
+
+    Pseudo-arclength continuation in z = (u / scales, lambda / |lambda_0|): a tangent predictor
+    (the null vector of dF/dz = [DP - I, dF/dlambda], dF/dlambda by a central difference of the
+    return map), a Newton corrector on (F, tangent . (z - z_pred)) = 0, and ds adapted to the
+    corrector's iterations. It stops when lambda passes ``to`` (the last point then corrected at
+    lambda = to exactly), when the orbit starts to stick (|phi_dot| below the stick threshold
+    within the period) or loses contact (g < -eta), when the corrector fails at the smallest ds,
+    when a parameter leaves the preset's validity, or after ``max_points``; ``stop_reason`` says
+    which. Special points (F, PD, NS) are marked between consecutive points.
+    """
+    if not orbit.converged:
+        raise InputError(f"cannot continue an orbit that did not converge: {orbit.reason}")
+    cont = _Continuation(params, settings, param, orbit.crossings)
+    lam0 = float(getattr(params, param))
+    if to == lam0:
+        raise InputError(f"--to equals the start value {lam0:g} of {param}")
+    direction = 1.0 if to > lam0 else -1.0
+    ds0 = ds if ds is not None else 0.02
+    if not ds0 > 0:
+        raise InputError(f"ds must be positive, got {ds!r}")
+    ds_max = 10.0 * ds0
+    branch = Branch(param=param, crossings=orbit.crossings)
+    u = orbit.section_point.copy()
+    z = np.concatenate([u / cont.scales, [lam0 / cont.lam_scale]])
+    _, rm = cont.residual(u, lam0, True)
+    a = cont.jacobian(u, lam0, rm)
+    if a is None:
+        raise InputError("the return map failed beside the start point")
+    tan = cont.tangent(a, np.r_[np.zeros(4), direction])
+    _record(branch, cont, rm, u, lam0, tan, orbit.iterations)
+    step = ds0
+    while len(branch.values) < max_points:
+        stop = _stop_reason(branch.orbits[-1])
+        if stop:
+            branch.stop_reason = stop
+            return branch
+        z_pred = z + step * tan
+        lam_pred = z_pred[4] * cont.lam_scale
+        if (lam_pred - to) * direction >= 0.0:           # the end: correct at lambda = to
+            return _finish(branch, cont, z, z_pred, to)
+        try:
+            cont.problem(lam_pred)
+        except InputError as exc:
+            branch.stop_reason = f"parameter outside the preset's validity: {exc}"
+            return branch
+        got = cont.correct(z_pred, tan, step)
+        if got is None:
+            step *= DS_SHRINK
+            if step < DS_MIN_FACTOR * ds0:
+                branch.stop_reason = (f"Newton corrector failed at ds = {step / DS_SHRINK:.3g} "
+                                      f"near {param} = {z[4] * cont.lam_scale:.6g}")
+                return branch
+            continue
+        z_new, rm, a, its = got
+        tan = cont.tangent(a, tan)
+        z = z_new
+        _record(branch, cont, rm, z[:4] * cont.scales, z[4] * cont.lam_scale, tan, its)
+        if progress:
+            progress(branch)
+        if its <= 3:
+            step = min(step * DS_GROW, ds_max)
+    branch.stop_reason = f"stopped after {max_points} points (--max-points)"
+    return branch
+
+
+def _finish(branch: Branch, cont: _Continuation, z: np.ndarray, z_pred: np.ndarray,
+            to: float) -> Branch:
+    """The last point at lambda = to: shoot there from the interpolated predictor."""
+    lam = z[4] * cont.lam_scale
+    w = (to - lam) / (z_pred[4] * cont.lam_scale - lam)
+    u = (z[:4] + w * (z_pred[:4] - z[:4])) * cont.scales
+    try:
+        prob = cont.problem(to)
+    except InputError as exc:
+        branch.stop_reason = f"parameter outside the preset's validity: {exc}"
+        return branch
+    orbit = _shoot(prob, u, cont.p)
+    if not orbit.converged:
+        branch.stop_reason = f"the last point at {cont.param} = {to:g} did not converge: " \
+                             f"{orbit.reason}"
+        return branch
+    _, rm = cont.residual(orbit.section_point, to, True)
+    a = cont.jacobian(orbit.section_point, to, rm)
+    tan = cont.tangent(a, np.r_[z_pred - z]) if a is not None else np.r_[np.zeros(4), 1.0]
+    _record(branch, cont, rm, orbit.section_point, to, tan, orbit.iterations)
+    stop = _stop_reason(branch.orbits[-1])
+    branch.stop_reason = stop or f"reached {cont.param} = {to:g}"
+    branch.reached = not stop
+    return branch
+
+
+def _record(branch: Branch, cont: _Continuation, rm: ReturnMap, u: np.ndarray, lam: float,
+            tan: np.ndarray, iterations: int) -> None:
+    prob = cont.problem(lam)
+    r = prob.scaled_norm(rm.point - u)
+    orbit = _orbit(rm, np.asarray(u, dtype=float), cont.p, r, iterations, prob.tolerance, u, 0.0,
+                   int(rm.obs[K.O_N_RHS]))
+    dl = float(tan[4])
+    if branch.orbits:
+        branch.special.append(_special(branch.orbits[-1].multipliers, orbit.multipliers,
+                                       branch.tangent_dlambda[-1], dl))
+    else:
+        branch.special.append("")
+    branch.values.append(float(lam))
+    branch.orbits.append(orbit)
+    branch.tangent_dlambda.append(dl)
+
+
+def _stop_reason(orbit: PeriodicOrbit) -> str:
+    if orbit.stick_slip:
+        return "the orbit starts to stick (|phi_dot| below the stick threshold within the period)"
+    if orbit.bit_bounce:
+        return "the orbit loses contact (gap below -eta within the period)"
+    return ""
