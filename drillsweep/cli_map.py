@@ -270,7 +270,7 @@ def create_grid_file(spec, out: str, args: argparse.Namespace):
 
         def extra(f):
             create_catalogue(f, catalogue.MAX_ATTRACTORS, catalogue.ENTRY_SECTIONS, along)
-    return SweepFile.create(out, [layout(spec)], root, spec.settings.max_peaks, True, extra)
+    return SweepFile.create(out, [layout(spec)], root, spec.settings, extra)
 
 
 def _finish(writer) -> None:

@@ -35,35 +35,6 @@ PARAMS = {"l_dp": ("l_dp", "m"), "omega_mr": ("omega_mr", "rad/s"), "rpm": ("ome
           "F_b": ("F_b", "N"), "wob": ("F_b", "lbf")}
 
 
-def add_shoot_option(parser: argparse.ArgumentParser) -> None:
-    """``--shoot`` on ``simulate``."""
-    parser.add_argument("--shoot", action="store_true",
-                        help="after the run, converge the periodic orbit from the window's lobe "
-                             "passages (Newton on the section map; implies --classify) and report "
-                             "its period, multipliers and stability")
-
-
-def shoot_changes(args: argparse.Namespace) -> dict[str, object]:
-    """The settings ``--shoot`` implies: the section points, so ``classify``."""
-    return {"classify": True} if getattr(args, "shoot", False) else {}
-
-
-def shoot_summary(result) -> tuple[dict[str, object], str]:
-    """(the ``periodic_orbit`` JSON object, the one-line human summary) for a classified run."""
-    from .periodic import PeriodicOrbit, shoot_from_result
-
-    if not result.ok:
-        orbit = PeriodicOrbit(converged=False, crossings=0, period=math.nan,
-                              section_point=result.final_state * math.nan,
-                              multipliers=result.final_state[:0].astype(complex),
-                              residual=math.nan, iterations=0,
-                              reason=f"the simulation failed: {result.status.message}",
-                              tolerance=math.nan)
-    else:
-        orbit = shoot_from_result(result)
-    return orbit.to_dict(), f"  {orbit.describe()}"
-
-
 # --- continue --------------------------------------------------------------------------------------
 
 def _parameter_value(name: str, text: str, what: str) -> float:

@@ -35,9 +35,6 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="first sample time of --save [s] (0)")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --save file")
     p.set_defaults(func=cmd_simulate, job=simulate_job)
-    from .cli_periodic import add_shoot_option
-
-    add_shoot_option(p)
 
 
 def cmd_params(args: argparse.Namespace) -> int:
@@ -58,12 +55,11 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from . import cli_periodic
     from .simulate import resolve, simulate
     from .store import check_writable, refuse_existing
 
     params, settings = resolve(args.scenario, **model_changes(args))
-    changes = {**integration_changes(args), **cli_periodic.shoot_changes(args)}
+    changes = integration_changes(args)
     if "t_end" in changes and "transient" not in changes and changes["t_end"] <= settings.transient:
         raise InputError(f"--t-end {changes['t_end']:g} s is not beyond the scenario's transient "
                          f"{settings.transient:g} s; give --transient too")
@@ -76,14 +72,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                       sample_from=args.sample_from)
     if args.save:
         _save_trajectory(args, result)
-    orbit_json, orbit_line = cli_periodic.shoot_summary(result) if args.shoot else (None, None)
+    orbit = result.periodic_orbit
     if args.json:
         emit_json({"scenario": args.scenario, "materials": params.materials, **result.metrics(),
-                   **({"periodic_orbit": orbit_json} if args.shoot else {})})
+                   **({"periodic_orbit": orbit.to_dict()} if orbit is not None else {})})
     else:
         _print_summary(args.scenario, result)
-        if args.shoot:
-            print(orbit_line)
+        if orbit is not None:
+            print(f"  {orbit.describe()}")
     if not result.ok:
         print(f"error: integration failed at t = {result.t_reached:.6g} s: {result.status.message}",
               file=sys.stderr)

@@ -212,7 +212,7 @@ def create_sweep_file(spec, out: str, args: argparse.Namespace):
             aux = (Coord("rpm", values / RAD_S_PER_RPM, "rpm",
                          "rotary-table speed in revolutions per minute"),)
         layouts.append(GroupLayout(ln.name, dims, groups[ln.name], aux))
-    return SweepFile.create(out, layouts, root, spec.settings.max_peaks, spec.settings.classify)
+    return SweepFile.create(out, layouts, root, spec.settings)
 
 
 def length_job(args: argparse.Namespace) -> Job:
@@ -319,6 +319,8 @@ def cmd_info(args: argparse.Namespace) -> int:
               f"stick-slip {g['stick_slip']}, bit-bounce {g['bit_bounce']}")
         if "classes" in g:
             print("    classes: " + ", ".join(f"{k} {v}" for k, v in g["classes"].items() if v))
+        if "exact_orbits" in g:
+            print(f"    exact periodic orbits (--shoot): {g['exact_orbits']} of {g['done']}")
     if "attractors" in s:
         print(f"  attractors: {s['attractors']} (points reaching each: "
               + ", ".join(str(n) for n in s["points_per_attractor"]) + ")")

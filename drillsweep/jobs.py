@@ -131,6 +131,7 @@ def file_attributes(spec, sweep: str, title: str) -> dict[str, object]:
         "rtol": s.rtol, "atol": s.atol, "max_step": s.max_step,
         "stick_threshold": s.stick_threshold, "transition": s.transition,
         "method": s.method, "max_peaks": s.max_peaks, "classify": int(s.classify),
+        "shoot": int(s.shoot),
         **classify_attributes(s),
         "initial_state": list(spec.initial_state),
         "params_json": canonical_json(spec.base.to_dict()),

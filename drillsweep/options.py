@@ -151,6 +151,10 @@ def add_integration_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--settle", action="store_true", default=None,
                    help="stop early once the lobe passages repeat (a periodic orbit); the "
                         "window becomes whole periods there (docs/MODEL.md)")
+    p.add_argument("--shoot", action="store_true", default=None,
+                   help="after the run, converge the periodic orbit from the window's lobe "
+                        "passages (Newton on the section map; implies --classify) and report its "
+                        "period, Floquet multipliers and stability beside the window's values")
     p.add_argument("--method", choices=tuple(_methods()), default=None,
                    help="stepper (default rkf45, the paper's; see the README for which to choose)")
 
@@ -163,10 +167,12 @@ def _methods() -> tuple[str, ...]:
 def integration_changes(args: argparse.Namespace) -> dict[str, object]:
     changes: dict[str, object] = {}
     for name in ("t_end", "transient", "rtol", "atol", "max_step", "stick_threshold", "transition",
-                 "method", "classify", "settle"):
+                 "method", "classify", "settle", "shoot"):
         value = getattr(args, name, None)
         if value is not None:
             changes[name] = value
+    if changes.get("shoot"):
+        changes["classify"] = True          # the lobe passages shooting starts from
     return changes
 
 

@@ -158,6 +158,16 @@ class PeriodicOrbit:
         return np.abs(self.multipliers)
 
     @property
+    def outcome(self) -> str:
+        """The kind of outcome, one of :data:`OUTCOMES` (what sweep files store per point)."""
+        if self.converged:
+            return "exact"
+        for prefix, name in _OUTCOME_PREFIXES:
+            if self.reason.startswith(prefix):
+                return name
+        return "orbit_sticks" if "orbit sticks" in self.reason else "not_converged"
+
+    @property
     def stable(self) -> bool:
         """All four multipliers inside the unit circle (False when not converged)."""
         return bool(self.converged and self.multipliers.size
@@ -190,6 +200,14 @@ class PeriodicOrbit:
             return f"no periodic orbit: {self.reason}"
         return (f"periodic orbit: exact, {self.crossings} crossings, period {self.period:.6g} s, "
                 f"|μ|max = {self.max_multiplier:.6f}, {'stable' if self.stable else 'unstable'}")
+
+
+#: What shooting can end in: a periodic orbit (``exact``), or why there is none.
+OUTCOMES = ("exact", "chaotic_seed", "too_few_passages", "no_return", "singular",
+            "orbit_sticks", "not_converged", "failed_run")
+_OUTCOME_PREFIXES = (("chaotic seed", "chaotic_seed"), ("too few lobe passages", "too_few_passages"),
+                     ("no return", "no_return"), ("integration failed", "no_return"),
+                     ("DP - I is singular", "singular"), ("the simulation failed", "failed_run"))
 
 
 def _failure(reason: str, crossings: int, u: np.ndarray, residual: float, iterations: int,
@@ -319,6 +337,10 @@ def shoot_from_result(result, p_max: int = P_MAX) -> PeriodicOrbit:
     """
     if not result.settings.classify:
         raise InputError("shooting needs the section points: simulate with classify=True")
+    if not result.ok:
+        nan = np.full(4, np.nan)
+        return _failure(f"the simulation failed: {result.status.message}", 0, nan, math.nan, 0,
+                        tolerance(result.settings.rtol), nan)
     att = result.attractor
     prob = Problem(result.params, result.settings)
     tol = prob.tolerance

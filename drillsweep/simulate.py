@@ -89,6 +89,9 @@ class Settings:
             never settle and run the full span.
         method: the stepper: ``"rkf45"`` (explicit), ``"rodas"`` (Rodas5P, linearly implicit) or
             ``"auto"`` (RKF45 while not stiff, Rodas5P while the bit sticks); see docs/MODEL.md.
+        shoot: after the run, converge the periodic orbit from the window's lobe passages
+            (:func:`drillsweep.periodic.shoot_from_result`; needs ``classify``) and give it as
+            ``Result.periodic_orbit``; the run itself is unchanged.
     """
 
     t_end: float = 300.0
@@ -106,6 +109,7 @@ class Settings:
     settle_repeats: int = 5
     settle_window: float = 10.0
     method: str = "rkf45"
+    shoot: bool = False
 
     def __post_init__(self) -> None:
         for name in ("t_end", "rtol", "atol", "max_step", "stick_threshold"):
@@ -120,7 +124,7 @@ class Settings:
                              f"t_end={self.t_end!r} s")
         if self.rtol < 1e-13:
             raise InputError(f"rtol={self.rtol!r} is below what double precision can honour (1e-13)")
-        for name in ("classify", "settle"):
+        for name in ("classify", "settle", "shoot"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if not (_is_number(self.settle_window) and math.isfinite(self.settle_window)
@@ -135,6 +139,8 @@ class Settings:
             raise InputError(f"transition must be 'printed' or 'continuous', got {self.transition!r}")
         if self.method not in METHODS:
             raise InputError(f"unknown method {self.method!r} (known: {', '.join(METHODS)})")
+        if self.shoot and not self.classify:
+            raise InputError("shoot needs classify (the lobe passages it starts from)")
 
     def resolved(self, params: Params) -> Settings:
         """These settings with the stick threshold made explicit (10/eps when None)."""
@@ -243,6 +249,7 @@ class Result:
     window_start: float = math.nan  # where the analysis window began [s] (settle may move it)
     settled_early: bool = False     # with settle: the run stopped early on a periodic orbit
     settle_period: int = 0          # ... of this many lobe passages
+    periodic_orbit: object = field(default=None, repr=False)  # with settings.shoot: PeriodicOrbit
 
     @property
     def ok(self) -> bool:
@@ -443,6 +450,10 @@ def simulate(model: str | Params = "normal", *, settings: Settings | None = None
                      y_final, wall, trajectory)
     if settings.classify:
         result = replace(result, **_motion(obs, sections, lyap_blocks, obs_half, settings))
+    if settings.shoot:
+        from .periodic import shoot_from_result
+
+        result = replace(result, periodic_orbit=shoot_from_result(result))
     return replace(result, scenario=model) if isinstance(model, str) else result
 
 

@@ -66,6 +66,7 @@ def trajectory_attrs(result, scenario: str) -> dict[str, object]:
         "t_end": s.t_end, "transient": s.transient, "rtol": s.rtol, "atol": s.atol,
         "max_step": s.max_step, "stick_threshold": s.stick_threshold, "transition": s.transition,
         "method": s.method, "classify": int(s.classify), "settle": int(s.settle),
+        "shoot": int(s.shoot),
         "initial_state": np.asarray(result.initial_state), "phi_mr0": result.phi_mr0,
         "s_0": c.s_0, "eta": c.eta, "omega_mr": c.omega_mr, "l_dp": result.params.l_dp,
         "wob_N": c.F_b, "stick_slip": int(result.stick_slip), "bit_bounce": int(result.bit_bounce),
@@ -202,13 +203,39 @@ MAP_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
     ("regime", "i1", None, -1, "1", "regime: 0 normal, 1 stick-slip, 2 bit-bounce, 3 both (flag_meanings)"),
 )
 REGIME_MEANINGS = "not_computed normal stick_slip bit_bounce both"
+#: Per-point variables of a sweep made with ``shoot`` (drillsweep.periodic), after the others:
+#: the exact periodic orbit converged from the window's lobe passages, beside the window's values.
+SHOOT_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
+    ("periodic", "i1", None, -1, "1", "outcome of shooting (flag_meanings; exact: a periodic orbit)"),
+    ("orbit_crossings", "i2", None, -1, "1", "lobe passages in one period of the exact orbit (0 none)"),
+    ("orbit_period", "f8", None, np.nan, "s", "period of the exact orbit"),
+    ("orbit_section_point", "f8", "state", np.nan, "m, m/s, rad, rad/s", "the exact orbit at psi = 0 (x, x_dot, theta, phi_dot)"),
+    ("orbit_multipliers_abs", "f8", "multiplier", np.nan, "1", "moduli of the Floquet multipliers (eigenvalues of the return map's Jacobian)"),
+    ("orbit_stable", "i1", None, -1, "1", "all multipliers inside the unit circle (1 yes, 0 no, -1 no orbit)"),
+    ("orbit_residual", "f8", None, np.nan, "1", "scaled residual |P^p(u) - u| of the last Newton iterate"),
+    ("orbit_x_max", "f8", None, np.nan, "m", "highest x over one period of the exact orbit"),
+    ("orbit_x_min", "f8", None, np.nan, "m", "lowest x over one period of the exact orbit"),
+    ("orbit_phidot_max", "f8", None, np.nan, "rad/s", "highest phi_dot over one period of the exact orbit"),
+    ("orbit_phidot_min", "f8", None, np.nan, "rad/s", "lowest phi_dot over one period of the exact orbit"),
+    ("orbit_twist_mean", "f8", None, np.nan, "rad", "time-mean twist over one period of the exact orbit"),
+    ("orbit_twist_amplitude", "f8", None, np.nan, "rad", "half the range of the twist over one period"),
+    ("orbit_stick_slip", "i1", None, -1, "1", "stick-slip within one period of the exact orbit (1, 0, -1 no orbit)"),
+    ("orbit_bit_bounce", "i1", None, -1, "1", "bit-bounce within one period of the exact orbit (1, 0, -1 no orbit)"),
+)
+
+
+def shoot_meanings() -> str:
+    from .periodic import OUTCOMES
+
+    return " ".join(("not_computed", *OUTCOMES))
 
 
 def variables_of(group) -> tuple[tuple[str, str, str | None, object, str, str], ...]:
     """The per-point variables a sweep group holds and every point writes (the classified and
     map ones only if it has them)."""
     return (SWEEP_VARIABLES + (CLASS_VARIABLES if "attractor_class" in group else ())
-            + (MAP_VARIABLES if "severity" in group else ()))
+            + (MAP_VARIABLES if "severity" in group else ())
+            + (SHOOT_VARIABLES if "periodic" in group else ()))
 
 
 #: Variables that differ between identical runs (timings): excluded from bitwise comparisons.
@@ -255,7 +282,7 @@ class SweepFile:
     # creation / opening
     @classmethod
     def create(cls, path, layouts: list[GroupLayout], root_attrs: dict[str, object],
-               max_peaks: int, classify: bool, extra=None) -> SweepFile:
+               settings, extra=None) -> SweepFile:
         """Write the empty skeleton to ``path.part``, then rename it to ``path`` (atomic).
         ``extra(f)`` adds what else the file holds (the preallocated catalogue of basins)."""
         check_writable(path)
@@ -264,7 +291,7 @@ class SweepFile:
             with h5py.File(part, "w") as f:
                 set_attrs(f, root_attrs)
                 for layout in layouts:
-                    _create_group(f, layout, max_peaks, classify)
+                    _create_group(f, layout, settings)
                 if extra is not None:
                     extra(f)
             os.replace(part, path)
@@ -392,7 +419,10 @@ class GroupLayout:
         return tuple(len(d.values) for d in self.dims)
 
 
-def _create_group(f: h5py.File, layout: GroupLayout, max_peaks: int, classify: bool) -> None:
+def _create_group(f: h5py.File, layout: GroupLayout, settings) -> None:
+    """The group of ``layout``: its coordinates and every per-point variable ``settings`` asks
+    for (classify, shoot), preallocated and written in full."""
+    max_peaks = settings.max_peaks
     g = f.create_group(layout.name)
     set_attrs(g, layout.attrs)
     coords = [make_scale(g, d.name, np.asarray(d.values), d.units, d.long_name)
@@ -410,7 +440,7 @@ def _create_group(f: h5py.File, layout: GroupLayout, max_peaks: int, classify: b
     state.make_scale("state")
     variables = SWEEP_VARIABLES
     extra_dims = {"peak": (peak,), "state": (state,)}
-    if classify:
+    if settings.classify:
         variables += CLASS_VARIABLES
         section = make_scale(g, "section", np.arange(SECTION_KEEP, dtype=np.int64), "1",
                              "index of a stored lobe passage (oldest first)")
@@ -419,7 +449,12 @@ def _create_group(f: h5py.File, layout: GroupLayout, max_peaks: int, classify: b
         column.attrs["long_name"] = "section point component"
         column.make_scale("section_column")
         extra_dims["section"] = (section, column)
-    for name, dtype, extra, fill, units, long_name in variables + tuple(layout.variables):
+    variables += tuple(layout.variables)
+    if settings.shoot:
+        variables += SHOOT_VARIABLES
+        extra_dims["multiplier"] = (make_scale(g, "multiplier", np.arange(4, dtype=np.int64), "1",
+                                               "index of a Floquet multiplier"),)
+    for name, dtype, extra, fill, units, long_name in variables:
         # contiguous and written in full now: later writes only overwrite bytes (SweepFile)
         dims = extra_dims[extra] if extra is not None else ()
         shape = (*layout.shape, *(d.shape[0] for d in dims))
@@ -431,7 +466,8 @@ def _create_group(f: h5py.File, layout: GroupLayout, max_peaks: int, classify: b
         if extra_coords:
             ds.attrs["coordinates"] = extra_coords
         meanings = {"status": STATUS_MEANINGS, "attractor_class": class_meanings(),
-                    "regime": REGIME_MEANINGS}.get(name)
+                    "regime": REGIME_MEANINGS, "periodic": shoot_meanings() if settings.shoot
+                    else None}.get(name)
         if meanings is not None:
             ds.attrs["flag_values"] = np.arange(-1, len(meanings.split()) - 1, dtype="i1")
             ds.attrs["flag_meanings"] = meanings
@@ -498,6 +534,8 @@ def summarize(path: str | os.PathLike) -> dict[str, object]:
                 "stick_slip": int(np.count_nonzero(done & (g["stick_slip"][()] == 1))),
                 "bit_bounce": int(np.count_nonzero(done & (g["bit_bounce"][()] == 1))),
                 **_class_counts(g, done),
+                **({"exact_orbits": int(np.count_nonzero(done & (g["periodic"][()] == 0)))}
+                   if "periodic" in g else {}),
             })
         out["groups"] = groups
         if "catalogue" in f and int(f["catalogue"].attrs["n_attractors"]) >= 0:

@@ -236,8 +236,32 @@ def point_record(result: Result) -> dict[str, object]:
     rec["final_state"] = np.asarray(result.final_state, dtype=np.float64)
     if result.settings.classify:
         rec.update(class_record(result))
+    if result.settings.shoot:
+        rec.update(shoot_record(result.periodic_orbit))
     rec.update(map_record(result))
     return rec
+
+
+def shoot_record(orbit) -> dict[str, object]:
+    """The exact periodic orbit's part of a record (store.SHOOT_VARIABLES); NaN / -1 where
+    shooting found none (``periodic`` says why)."""
+    from .periodic import OUTCOMES
+
+    found = orbit.converged
+    mult = np.full(4, np.nan)
+    mult[:orbit.multipliers.size] = orbit.multipliers_abs
+    flag = (lambda v: int(v)) if found else (lambda v: -1)
+    return {
+        "periodic": OUTCOMES.index(orbit.outcome), "orbit_crossings": orbit.crossings if found else 0,
+        "orbit_period": orbit.period, "orbit_residual": orbit.residual,
+        "orbit_section_point": np.asarray(orbit.section_point if found else np.full(4, np.nan),
+                                          dtype=np.float64),
+        "orbit_multipliers_abs": mult, "orbit_stable": flag(orbit.stable),
+        **{f"orbit_{name}": getattr(orbit, name) if found else np.nan
+           for name in ("x_max", "x_min", "phidot_max", "phidot_min", "twist_mean",
+                        "twist_amplitude")},
+        "orbit_stick_slip": flag(orbit.stick_slip), "orbit_bit_bounce": flag(orbit.bit_bounce),
+    }
 
 
 def map_record(result: Result) -> dict[str, object]:

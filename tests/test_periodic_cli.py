@@ -187,3 +187,53 @@ def test_branch_figure_refuses_a_sweep_of_the_other_coordinate(tmp_path):
                         "--t-end", "1", "--transient", "0", "--save", str(traj)], check=True,
                        capture_output=True)
         make_figure([path, traj], "branch")
+
+
+# --- --shoot on the sweep and grid commands ------------------------------------------------------
+
+SHOOT_SWEEP = ["length", "--wob", "5000", "--ldp", "300:400:100", "--ic", "restarted",
+               "--t-end", "600", "--transient", "500", "--shoot", "--jobs", "1", "--quiet"]
+
+
+def test_sweep_points_carry_the_orbit_shot_from_the_same_run(tmp_path):
+    """--shoot on a sweep: each point's exact orbit is the one simulate(shoot=True) finds for the
+    same parameters (bitwise), beside the window's values; --shoot implies --classify; a point
+    that sticks says so (orbit_sticks) and keeps NaN."""
+    import h5py
+
+    from drillsweep.simulate import resolve
+    from drillsweep.units import parse_force
+
+    proc = drillsweep(*SHOOT_SWEEP, "--out", "s.h5", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(tmp_path / "s.h5", "r") as f:
+        assert f.attrs["shoot"] == 1 and f.attrs["classify"] == 1
+        g = f["wob5000lbf_restarted"]
+        meanings = g["periodic"].attrs["flag_meanings"].split()
+        rec = {name: g[name][()] for name in g if name.startswith(("orbit_", "periodic"))}
+        x_max = g["x_max"][()]
+    settings = Settings(t_end=600.0, transient=500.0, classify=True, shoot=True)
+    for k, l_dp in enumerate((300.0, 400.0)):
+        params, _ = resolve("length-sweep", l_dp=l_dp, F_b=parse_force("5000"))
+        orbit = simulate(params, settings=settings).periodic_orbit
+        assert meanings[rec["periodic"][k] + 1] == orbit.outcome
+        if orbit.converged:
+            assert rec["orbit_section_point"][k].tobytes() == orbit.section_point.tobytes()
+            assert rec["orbit_period"][k] == orbit.period
+            assert np.array_equal(rec["orbit_multipliers_abs"][k], orbit.multipliers_abs)
+            assert rec["orbit_stable"][k] == int(orbit.stable)
+            assert abs(rec["orbit_x_max"][k] - x_max[k]) < 1e-3 * x_max[k]
+        else:
+            assert np.isnan(rec["orbit_period"][k]) and rec["orbit_stable"][k] == -1
+    assert meanings[rec["periodic"][0] + 1] == "exact"            # 300 m: the smooth orbit
+    assert meanings[rec["periodic"][1] + 1] == "orbit_sticks"     # 400 m: the stick-slip one
+
+
+def test_a_map_with_shoot_counts_its_exact_orbits(tmp_path):
+    proc = drillsweep("map", "--axis", "wob=10000:20000:10000", "--axis", "rpm=150:180:30",
+                      "--t-end", "300", "--transient", "250", "--shoot", "--jobs", "1",
+                      "--quiet", "--out", "m.h5", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    info = drillsweep("info", "m.h5", "--json", cwd=tmp_path)
+    group = json.loads(info.stdout)["groups"][0]
+    assert group["exact_orbits"] >= 1 and group["done"] == 4
