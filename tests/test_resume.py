@@ -59,7 +59,7 @@ def with_option(args: list[str], flag: str, value: str) -> list[str]:
 
 
 def kill_midway(args: list[str], out: Path, cwd: Path, sig: int = signal.SIGKILL,
-                timeout: float = 120.0) -> tuple[int, int, str]:
+                timeout: float = 120.0, n_points: int = N_POINTS) -> tuple[int, int, str]:
     """Start the sweep, wait until some but not all points are done, send ``sig`` to its whole
     process group (the parent and its loky workers, as a terminal's Ctrl-C or a batch system's
     kill does); returns the done count seen before, the exit code and stderr."""
@@ -74,7 +74,7 @@ def kill_midway(args: list[str], out: Path, cwd: Path, sig: int = signal.SIGKILL
                 pytest.fail(f"the sweep ended (exit {proc.returncode}) before it could be "
                             f"interrupted; make its points longer\n{proc.stderr.read()}")
             seen = done_count(out) if out.exists() else None
-            if seen is not None and 4 <= seen <= N_POINTS - 8:
+            if seen is not None and 4 <= seen <= n_points - 8:
                 break
             time.sleep(0.01)
         else:
@@ -339,3 +339,33 @@ def test_overwrite_replaces_the_file(small_file, monkeypatch):
         assert f.attrs["t_end"] == 25.0
     assert cli_inproc([*other, "--out", "fresh.h5"], small_file.parent, monkeypatch) == 0
     assert_same_results(small_file.parent / "fresh.h5", small_file)
+
+
+#: A basins grid of 5 x 6 slow points (as SPEC's): the points and then the catalogue.
+BASINS = ["basins", "--set", "l_dp=2690", "--wob", "5000", "--axis", "x=-0.004:0.004:0.002",
+          "--axis", "x_dot=-0.005:0.005:0.002", "--t-end", "60", "--transient", "50",
+          "--max-step", "2e-4", "--quiet", "--jobs", "2"]
+
+
+def test_a_killed_basins_run_resumes_to_the_uninterrupted_file_and_catalogue(tmp_path):
+    """SIGKILL to a basins run midway leaves a readable file whose done points are complete and
+    whose catalogue is not written yet (analysed 0); --resume computes the rest and writes the
+    catalogue, equal to an uninterrupted run's."""
+    ref = cli([*BASINS, "--out", "ref.h5"], cwd=tmp_path)
+    assert ref.returncode == 0, ref.stderr
+    out = tmp_path / "b.h5"
+    seen, code, _ = kill_midway(BASINS, out, tmp_path, n_points=30)
+    assert code == -signal.SIGKILL
+    done = assert_consistent_partial(out)
+    assert seen <= done < 30
+    with h5py.File(out, "r") as f:
+        assert f.attrs["analysed"] == 0 and f["catalogue"].attrs["n_attractors"] == -1
+    proc = cli([*BASINS, "--out", out, "--resume"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert computed(proc.stderr) == 30 - done
+    assert_same_results(tmp_path / "ref.h5", out)
+    with h5py.File(tmp_path / "ref.h5", "r") as fa, h5py.File(out, "r") as fb:
+        assert fb.attrs["analysed"] == 1
+        for var in fa["catalogue"]:
+            assert np.array_equal(fa["catalogue"][var][()], fb["catalogue"][var][()],
+                                  equal_nan=fa["catalogue"][var].dtype.kind == "f"), var
