@@ -25,7 +25,8 @@ TIMEOUT = 180  # [s] per cell
 KERNEL_NAME = "drillsweep-notebook-test"
 
 #: Small results files: (file name, CLI arguments). Short spans and few points; the length file
-#: has two WOBs restarted and followed, the frequency file two WOBs up and down.
+#: has two WOBs restarted and followed, the frequency file two WOBs up and down; a 3 x 3 WOB x RPM
+#: map, a 3 x 2 basins plane containing the zero start, and 3 lengths x 4 starts of fractions.
 FILES = {
     "DRILLSWEEP_LENGTH_FILE": ("length.h5", [
         "length", "--wob", "5000", "--wob", "10000", "--ldp", "700:900:50", "--ic", "both",
@@ -35,6 +36,15 @@ FILES = {
         "--t-end", "40", "--transient", "30", "--quiet"]),
     "DRILLSWEEP_TRAJECTORY_FILE": ("trajectory.h5", [
         "simulate", "--scenario", "stick-slip", "--sample-dt", "0.01"]),
+    "DRILLSWEEP_MAP_FILE": ("map.h5", [
+        "map", "--axis", "wob=5000:25000:10000", "--axis", "rpm=40:160:60",
+        "--t-end", "30", "--transient", "20", "--quiet"]),
+    "DRILLSWEEP_BASINS_FILE": ("basins.h5", [
+        "basins", "--set", "l_dp=2690", "--wob", "5000", "--axis", "x=-0.004:0.004:0.004",
+        "--axis", "x_dot=0:0.003:0.003", "--t-end", "30", "--transient", "20", "--quiet"]),
+    "DRILLSWEEP_FRACTIONS_FILE": ("fractions.h5", [
+        "fractions", "--wob", "5000", "--ldp", "2600:2800:100", "--samples", "4", "--seed", "3",
+        "--t-end", "30", "--transient", "20", "--quiet"]),
 }
 
 #: Only warnings raised in this process by the Jupyter machinery (kernel start/stop, zmq).
@@ -115,7 +125,8 @@ NOTEBOOK_FILES = sorted(p.name for p in NOTEBOOKS.glob("[0-9][0-9]_*.py"))
 
 
 def test_the_notebooks_are_there():
-    assert NOTEBOOK_FILES == ["01_scenarios.py", "02_length_sweep.py", "03_frequency_sweep.py"]
+    assert NOTEBOOK_FILES == ["01_scenarios.py", "02_length_sweep.py", "03_frequency_sweep.py",
+                              "04_maps_and_basins.py"]
 
 
 @pytest.mark.parametrize("name", NOTEBOOK_FILES)
