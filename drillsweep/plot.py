@@ -347,8 +347,22 @@ def _choose(names: Sequence[str], wanted: Sequence[str], path: object) -> list[s
     return chosen
 
 
+class _PointVariables:
+    """The per-point variables (``data``) of a sweep line or a grid: ``var`` and ``ok``."""
+
+    def var(self, name: str) -> np.ndarray:
+        if name not in self.data:
+            raise InputError(f"{self._where()} has no variable {name!r}")
+        return self.data[name]
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Points computed successfully: done == 1 and status == 0."""
+        return (self.var("done") == 1) & (self.var("status") == 0)
+
+
 @dataclass(frozen=True)
-class SweepLine:
+class SweepLine(_PointVariables):
     """One sweep line (one HDF5 group): a coordinate and the variables along it, SI."""
 
     name: str
@@ -376,15 +390,8 @@ class SweepLine:
     def direction(self) -> str:
         return str(self.attrs.get("direction", "up"))
 
-    def var(self, name: str) -> np.ndarray:
-        if name not in self.data:
-            raise InputError(f"sweep group {self.name!r} has no variable {name!r}")
-        return self.data[name]
-
-    @property
-    def ok(self) -> np.ndarray:
-        """Points computed successfully: done == 1 and status == 0."""
-        return (self.var("done") == 1) & (self.var("status") == 0)
+    def _where(self) -> str:
+        return f"sweep group {self.name!r}"
 
     @property
     def failed(self) -> np.ndarray:
@@ -1523,7 +1530,7 @@ class AttractorCatalogue:
 
 
 @dataclass(frozen=True)
-class GridData:
+class GridData(_PointVariables):
     """A map, basins or fractions file: its root attributes, two axes, the per-point variables
     (shape (n0, n1), SI) and, for basins and fractions, the attractor catalogue."""
 
@@ -1548,15 +1555,8 @@ class GridData:
     def params(self) -> dict:
         return _json_attr(self.attrs, "params_json")
 
-    def var(self, name: str) -> np.ndarray:
-        if name not in self.data:
-            raise InputError(f"{_short(self.path)} group {self.group!r} has no variable {name!r}")
-        return self.data[name]
-
-    @property
-    def ok(self) -> np.ndarray:
-        """Points computed successfully: done == 1 and status == 0."""
-        return (self.var("done") == 1) & (self.var("status") == 0)
+    def _where(self) -> str:
+        return f"{_short(self.path)} group {self.group!r}"
 
     @property
     def failed(self) -> np.ndarray:
