@@ -14,9 +14,9 @@ import sys
 from pathlib import Path
 
 from .errors import InputError
-from .jobs import Job, check_out, execute_sweep, file_attributes, settings_for
+from .jobs import Job, execute_sweep, file_attributes, resolve_out, settings_for
 from .options import (
-    EXIT_OK, add_integration_options, add_model_options, add_run_options, argtype,
+    EXIT_OK, add_integration_options, add_model_options, add_run_options, int_at_least,
     model_changes, state_tuple,
 )
 
@@ -24,26 +24,8 @@ from .options import (
 T_END, TRANSIENT = 1500.0, 1400.0
 
 
-@argtype
-def samples_count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise InputError(f"--samples takes a positive integer, got {text!r}") from None
-    if n < 1:
-        raise InputError(f"--samples must be at least 1, got {n}")
-    return n
-
-
-@argtype
-def seed_value(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise InputError(f"--seed takes a non-negative integer, got {text!r}") from None
-    if n < 0:
-        raise InputError(f"--seed must be non-negative, got {n}")
-    return n
+samples_count = int_at_least("--samples", 1)
+seed_value = int_at_least("--seed", 0)
 
 
 def _add_grid_common(p: argparse.ArgumentParser) -> None:
@@ -158,18 +140,8 @@ def default_out(spec) -> str:
 
 
 def grid_job(args: argparse.Namespace, kind: str) -> Job:
-    from .cluster import shard_from_text, shard_path
-
     spec = resolve_grid(args, kind)
-    args.shard_share = shard_from_text(args.shard)
-    if args.backend == "dask":
-        from .cluster import _need_dask
-
-        _need_dask()
-    out = args.out or default_out(spec)
-    if args.shard_share is not None:
-        out = shard_path(out, args.shard_share)
-    check_out(out, args)
+    out = resolve_out(args, default_out(spec))
     finish = None if kind == "map" else _finish
     describe = f"{kind}: {spec.shape[0]} x {spec.shape[1]} points ({spec.axes[0].name} x " \
                f"{spec.axes[1].name})"
@@ -254,13 +226,11 @@ def create_grid_file(spec, out: str, args: argparse.Namespace):
     from . import catalogue
     from .store import Coord, SweepFile, create_catalogue
 
-    root = file_attributes(spec, spec.kind, f"drillsweep {spec.kind}")
+    root = file_attributes(spec, spec.kind, f"drillsweep {spec.kind}", args.shard_share)
     if spec.kind != "map":
         root["analysed"] = 0
     if spec.seed is not None:
         root["seed"] = spec.seed
-    if args.shard_share is not None:
-        root["shard_index"], root["shard_count"] = args.shard_share
     extra = None
     if spec.kind != "map":
         along = None

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from .errors import InputError
-from .jobs import Job, check_out, execute_sweep, settings_for
+from .jobs import Job, check_out, execute_sweep, resolve_out, settings_for
 from .options import (
     EXIT_FAILED_POINTS, EXIT_OK, add_integration_options, add_model_options, add_run_options,
     emit_json, model_changes, state_tuple,
@@ -149,28 +149,19 @@ def default_out(args: argparse.Namespace, spec) -> str:
 
 
 def sweep_job(args: argparse.Namespace, sweep: str) -> Job:
-    from .cluster import shard_from_text, shard_path
-
     spec = resolve_sweep(args, sweep)
-    args.shard_share = shard_from_text(args.shard)
-    if args.backend == "dask":
-        from .cluster import _need_dask
-
-        _need_dask()
-    out = args.out or default_out(args, spec)
-    if args.shard_share is not None:
-        out = shard_path(out, args.shard_share)
-    check_out(out, args)
+    out = resolve_out(args, default_out(args, spec))
     lines = ", ".join(f"{ln.name} ({len(ln.values)})" for ln in spec.lines)
     return Job(sweep, out, f"{sweep} sweep: {lines}", spec.n_points, spec.settings.t_end,
                lambda a: execute_sweep(spec, out, a, lambda: create_sweep_file(spec, out, a)), spec)
 
 
-def sweep_attributes(spec) -> tuple[dict[str, object], dict[str, dict]]:
+def sweep_attributes(spec, shard: tuple[int, int] | None = None
+                     ) -> tuple[dict[str, object], dict[str, dict]]:
     from .jobs import file_attributes
     from .units import lbf
 
-    root = file_attributes(spec, spec.sweep, f"drillsweep {spec.sweep} sweep")
+    root = file_attributes(spec, spec.sweep, f"drillsweep {spec.sweep} sweep", shard)
     groups: dict[str, dict] = {}
     for ln in spec.lines:
         a: dict[str, object] = {
@@ -199,9 +190,7 @@ def create_sweep_file(spec, out: str, args: argparse.Namespace):
     from .store import Coord, GroupLayout, SweepFile
     from .units import RAD_S_PER_RPM
 
-    root, groups = sweep_attributes(spec)
-    if args.shard_share is not None:
-        root["shard_index"], root["shard_count"] = args.shard_share
+    root, groups = sweep_attributes(spec, args.shard_share)
     layouts = []
     for ln in spec.lines:
         values = np.asarray(ln.values)

@@ -31,7 +31,7 @@ import numpy as np
 from .errors import InputError
 from .params import Params, numeric_field_names
 from .simulate import Settings, check_state
-from .units import RAD_S_PER_RPM, lbf, parse_force
+from .units import RAD_S_PER_RPM, lbf, parse_force, parse_number
 
 MAP = "map"
 BASINS = "basins"
@@ -102,7 +102,7 @@ def _range_values(text: str, what: str, factor_of) -> np.ndarray:
     unit_text = unit.group() if unit else ""
     try:
         factor = factor_of(unit_text)
-        nums = [_plain_float(p[:len(p) - len(unit_text)] if p.endswith(unit_text) else p)
+        nums = [parse_number(p[:len(p) - len(unit_text)] if p.endswith(unit_text) else p)
                 for p in parts]
     except InputError as exc:
         raise InputError(f"malformed {what} range {text!r}: {exc}") from None
@@ -151,16 +151,6 @@ def parse_axis(text: str, allowed: str) -> Axis:
         raise InputError(f"--axis {name} must be positive, got values from {values.min():g}")
     shown = {"lbf": ("wob_lbf", "lbf"), "rpm": ("rpm", "rpm")}.get(typed, ("", ""))
     return Axis(name, target, tuple(values), unit, long_name, *shown)
-
-
-def _plain_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise InputError(f"malformed number {text!r}") from None
-    if not math.isfinite(v):
-        raise InputError(f"not a finite number: {text!r}")
-    return v
 
 
 def sample_axis(n: int) -> Axis:

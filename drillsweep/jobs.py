@@ -58,6 +58,24 @@ def check_out(out: str, args: argparse.Namespace, resumable: bool = True) -> Non
         raise InputError(f"--resume: {out} does not exist")
 
 
+def resolve_out(args: argparse.Namespace, default: str) -> str:
+    """The output file of a sweep or grid command: ``--out`` (else ``default``), the shard's
+    file under ``--shard I/N`` (``args.shard_share`` set for the file's attributes), checked
+    writable and not clobbered; ``--backend dask`` must be installed."""
+    from .cluster import shard_from_text, shard_path
+
+    args.shard_share = shard_from_text(args.shard)
+    if args.backend == "dask":
+        from .cluster import _need_dask
+
+        _need_dask()
+    out = args.out or default
+    if args.shard_share is not None:
+        out = shard_path(out, args.shard_share)
+    check_out(out, args)
+    return out
+
+
 def make_backend(args: argparse.Namespace):
     """The backend ``--backend`` and ``--jobs`` name (sweep.ThreadBackend, sweep.LocalBackend or
     cluster.DaskBackend)."""
@@ -115,9 +133,10 @@ def execute_sweep(spec, out: str, args: argparse.Namespace, create: Callable[[],
 
 
 
-def file_attributes(spec, sweep: str, title: str) -> dict[str, object]:
+def file_attributes(spec, sweep: str, title: str, shard: tuple[int, int] | None = None
+                    ) -> dict[str, object]:
     """The root attributes of a results file of points (a sweep, map or grid): provenance, the
-    spec, and how every point was computed."""
+    spec, how every point was computed, and which share it holds under ``--shard``."""
     import json
 
     from .classify import attributes as classify_attributes
@@ -138,4 +157,6 @@ def file_attributes(spec, sweep: str, title: str) -> dict[str, object]:
         "groups_json": json.dumps(spec.group_names()),
         "history": "",
     })
+    if shard is not None:
+        root["shard_index"], root["shard_count"] = shard
     return root

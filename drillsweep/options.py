@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from typing import Callable
 
 from .errors import InputError
+from .units import parse_number
 
 EXIT_OK = 0
 EXIT_INPUT = 2
@@ -40,19 +40,9 @@ def argtype(fn: Callable[[str], object]) -> Callable[[str], object]:
     return wrapped
 
 
-def _float(text: str, what: str = "number") -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise InputError(f"malformed {what} {text!r}") from None
-    if not math.isfinite(value):
-        raise InputError(f"{what} must be finite, got {text!r}")
-    return value
-
-
 @argtype
 def positive_float(text: str) -> float:
-    value = _float(text)
+    value = parse_number(text)
     if value <= 0:
         raise InputError(f"expected a positive number, got {text!r}")
     return value
@@ -60,7 +50,7 @@ def positive_float(text: str) -> float:
 
 @argtype
 def non_negative_float(text: str) -> float:
-    value = _float(text)
+    value = parse_number(text)
     if value < 0:
         raise InputError(f"expected a non-negative number, got {text!r}")
     return value
@@ -71,7 +61,7 @@ def state_tuple(text: str) -> tuple[float, float, float, float]:
     parts = text.split(",")
     if len(parts) != 4:
         raise InputError(f"--ic takes four comma-separated numbers X,XDOT,PHI,PHIDOT, got {text!r}")
-    return tuple(_float(p, "initial-state value") for p in parts)  # type: ignore[return-value]
+    return tuple(parse_number(p, "initial-state value") for p in parts)  # type: ignore[return-value]
 
 
 @argtype
@@ -79,7 +69,7 @@ def assignment(text: str) -> tuple[str, float]:
     if "=" not in text:
         raise InputError(f"--set takes FIELD=VALUE in SI, got {text!r}")
     name, _, value = text.partition("=")
-    return name.strip(), _float(value.strip(), f"value for {name.strip()}")
+    return name.strip(), parse_number(value.strip(), f"value for {name.strip()}")
 
 
 # --- shared options ------------------------------------------------------------------------------
@@ -182,15 +172,25 @@ def emit_json(obj: object) -> None:
     print(json.dumps(_jsonable(obj), indent=2, allow_nan=False))
 
 
-@argtype
-def jobs_count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise InputError(f"--jobs takes a positive integer, got {text!r}") from None
-    if n < 1:
-        raise InputError(f"--jobs must be at least 1, got {n}")
-    return n
+def int_at_least(flag: str, minimum: int) -> Callable[[str], int]:
+    """The ``type=`` of an integer option ``flag`` that must be at least ``minimum`` (0 or 1)."""
+    kind = "a non-negative integer" if minimum == 0 else "a positive integer"
+    bound = "must be non-negative" if minimum == 0 else f"must be at least {minimum}"
+
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            raise InputError(f"{flag} takes {kind}, got {text!r}") from None
+        if n < minimum:
+            raise InputError(f"{flag} {bound}, got {n}")
+        return n
+
+    parse.__name__ = flag.lstrip("-").replace("-", "_")
+    return argtype(parse)
+
+
+jobs_count = int_at_least("--jobs", 1)
 
 
 def add_run_options(p: argparse.ArgumentParser) -> None:

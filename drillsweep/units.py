@@ -30,6 +30,18 @@ _FORCE_SUFFIX = {"lbf": N_PER_LBF, "lb": N_PER_LBF, "kn": 1.0e3, "n": 1.0}
 _FORCE_RE = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z]*)\s*$")
 
 
+def parse_number(text: str, what: str = "number") -> float:
+    """A finite number typed by a user (SI unless the caller converts it); an InputError naming
+    ``what`` otherwise."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise InputError(f"malformed {what} {text!r}") from None
+    if not math.isfinite(value):
+        raise InputError(f"{what} must be finite, got {text!r}")
+    return value
+
+
 def parse_force(text: str) -> float:
     """Parse a weight on bit typed by a user into newtons.
 
