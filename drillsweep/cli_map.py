@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from functools import partial
 from pathlib import Path
 
 from .errors import InputError
-from .jobs import Job, execute_sweep, file_attributes, resolve_out, settings_for
+from .jobs import Job, execute_sweep, file_attributes, resolve_out, run_job, settings_for
 from .options import (
     EXIT_OK, add_integration_options, add_model_options, add_run_options, int_at_least,
     model_changes, state_tuple,
@@ -57,7 +58,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="carry the final state along this axis (one followed chain per value of "
                         "the other axis), instead of restarting every point")
     _add_grid_common(p)
-    p.set_defaults(func=cmd_map, job=map_job)
+    p.set_defaults(func=run_job, job=partial(grid_job, kind="map"))
 
     p = sub.add_parser(
         "basins", help="basins of attraction over two initial-state components",
@@ -72,7 +73,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ic-state", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
                    help="the components that are not axes (default zeros)")
     _add_grid_common(p)
-    p.set_defaults(func=cmd_basins, job=basins_job)
+    p.set_defaults(func=run_job, job=partial(grid_job, kind="basins"))
 
     p = sub.add_parser(
         "fractions", help="attractor fractions of random starts along one parameter",
@@ -92,7 +93,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed_value, default=1, metavar="S",
                    help="seed of the random initial states (1)")
     _add_grid_common(p)
-    p.set_defaults(func=cmd_fractions, job=fractions_job)
+    p.set_defaults(func=run_job, job=partial(grid_job, kind="fractions"))
 
 
 # --- resolving ------------------------------------------------------------------------------------
@@ -147,30 +148,6 @@ def grid_job(args: argparse.Namespace, kind: str) -> Job:
                f"{spec.axes[1].name})"
     return Job(kind, out, describe, spec.n_points, spec.settings.t_end,
                lambda a: _execute(spec, out, a, finish), spec)
-
-
-def map_job(args: argparse.Namespace) -> Job:
-    return grid_job(args, "map")
-
-
-def basins_job(args: argparse.Namespace) -> Job:
-    return grid_job(args, "basins")
-
-
-def fractions_job(args: argparse.Namespace) -> Job:
-    return grid_job(args, "fractions")
-
-
-def cmd_map(args: argparse.Namespace) -> int:
-    return map_job(args).execute(args)
-
-
-def cmd_basins(args: argparse.Namespace) -> int:
-    return basins_job(args).execute(args)
-
-
-def cmd_fractions(args: argparse.Namespace) -> int:
-    return fractions_job(args).execute(args)
 
 
 # --- files ----------------------------------------------------------------------------------------

@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from functools import partial
 from pathlib import Path
 
 from .errors import InputError
-from .jobs import Job, check_out, execute_sweep, resolve_out, settings_for
+from .jobs import Job, check_out, execute_sweep, resolve_out, run_job, settings_for
 from .options import (
     EXIT_FAILED_POINTS, EXIT_OK, add_integration_options, add_model_options, add_run_options,
     emit_json, model_changes, state_tuple,
@@ -42,7 +43,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ic", choices=("restarted", "followed", "both"), default="both",
                    help="initial conditions: restarted (same start at every point), followed "
                         "(previous point's final state) or both (default)")
-    p.set_defaults(func=cmd_length, job=length_job, t_end_default=1500.0, transient_default=1400.0)
+    p.set_defaults(func=run_job, job=partial(sweep_job, sweep="length"), t_end_default=1500.0,
+                   transient_default=1400.0)
 
     p = sub.add_parser(
         "frequency", help="rotary-speed sweep up and down (Section 4.2, Fig 15)",
@@ -60,7 +62,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ldp", type=float, default=None, metavar="L",
                    help="drill-pipe length [m] (preset: 4000)")
     p.add_argument("--ic", choices=("followed",), default="followed", help=argparse.SUPPRESS)
-    p.set_defaults(func=cmd_frequency, job=frequency_job, t_end_default=1500.0, transient_default=1400.0)
+    p.set_defaults(func=run_job, job=partial(sweep_job, sweep="frequency"), t_end_default=1500.0,
+                   transient_default=1400.0)
 
     p = sub.add_parser(
         "attractors", help="one point from several initial states (Fig 11)",
@@ -78,7 +81,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, metavar="FILE.h5", help="results file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--quiet", action="store_true", help=argparse.SUPPRESS)
-    p.set_defaults(func=cmd_attractors, job=attractors_job)
+    p.set_defaults(func=run_job, job=attractors_job)
 
     p = sub.add_parser("merge", help="combine the shard files of one sweep",
                        description="Merge SHARD.h5 files written with --shard I/N into one file "
@@ -204,22 +207,6 @@ def create_sweep_file(spec, out: str, args: argparse.Namespace):
     return SweepFile.create(out, layouts, root, spec.settings)
 
 
-def length_job(args: argparse.Namespace) -> Job:
-    return sweep_job(args, "length")
-
-
-def frequency_job(args: argparse.Namespace) -> Job:
-    return sweep_job(args, "frequency")
-
-
-def cmd_length(args: argparse.Namespace) -> int:
-    return length_job(args).execute(args)
-
-
-def cmd_frequency(args: argparse.Namespace) -> int:
-    return frequency_job(args).execute(args)
-
-
 # --- attractors (Fig 11) ------------------------------------------------------------------------
 
 def attractors_job(args: argparse.Namespace) -> Job:
@@ -257,10 +244,6 @@ def attractors_job(args: argparse.Namespace) -> Job:
 
     return Job("attractors", args.out, f"attractors: {len(args.ics)} runs", len(args.ics),
                settings.t_end, execute)
-
-
-def cmd_attractors(args: argparse.Namespace) -> int:
-    return attractors_job(args).execute(args)
 
 
 def cmd_merge(args: argparse.Namespace) -> int:

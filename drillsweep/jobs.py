@@ -26,6 +26,12 @@ class Job:
     spec: object = None
 
 
+def run_job(args: argparse.Namespace) -> int:
+    """The ``func`` of every command that resolves into a Job (its parser's ``job`` builder,
+    which ``run`` calls too): resolve, validate, then execute."""
+    return args.job(args).execute(args)
+
+
 def settings_for(args: argparse.Namespace, base_settings):
     changes = integration_changes(args)
     if "t_end" in changes and "transient" not in changes and \
