@@ -1980,16 +1980,8 @@ def figure_basins(source, *, fig=None):
         source: a basins file path or :class:`GridData` (:func:`read_grid`), catalogued.
     """
     grid = _grid(source, "basins")
-    grid.require_catalogue()
-    fig = _new_figure(fig, (10.0, 6.0))
-    ax = fig.add_subplot()
-    drawn = plot_basins(ax, grid)
-    fig.suptitle(_grid_title(grid, "Basins of attraction"), fontsize="large")
-    _side_legend(ax, drawn["handles"], "attractor: class, flags, basin fraction")
-    footer = grid_footer(grid)
-    footer.insert(-1, _other_components(grid))
-    _add_footer(fig, footer)
-    return fig
+    return _catalogue_figure(grid, fig, (10.0, 6.0), plot_basins, "Basins of attraction",
+                             "attractor: class, flags, basin fraction", _other_components(grid))
 
 
 def _other_components(grid: GridData) -> str:
@@ -2014,15 +2006,23 @@ def figure_fractions(source, *, fig=None):
         source: a fractions file path or :class:`GridData` (:func:`read_grid`), catalogued.
     """
     grid = _grid(source, "fractions")
+    starts = (f"{grid.shape[1]} random starts per value (seed {grid.attrs.get('seed', '?')}), "
+              "the same at every value")
+    return _catalogue_figure(grid, fig, (10.0, 5.5), plot_fractions, "Attractor fractions",
+                             "attractor: class, flags", starts)
+
+
+def _catalogue_figure(grid: GridData, fig, size, draw, title: str, key: str, note: str):
+    """The figure of a catalogued grid: ``draw(ax, grid)`` on one panel, the title above, the
+    key beside it, the footer with ``note`` before its last line."""
     grid.require_catalogue()
-    fig = _new_figure(fig, (10.0, 5.5))
+    fig = _new_figure(fig, size)
     ax = fig.add_subplot()
-    drawn = plot_fractions(ax, grid)
-    fig.suptitle(_grid_title(grid, "Attractor fractions"), fontsize="large")
-    _side_legend(ax, drawn["handles"], "attractor: class, flags")
+    drawn = draw(ax, grid)
+    fig.suptitle(_grid_title(grid, title), fontsize="large")
+    _side_legend(ax, drawn["handles"], key)
     footer = grid_footer(grid)
-    footer.insert(-1, f"{grid.shape[1]} random starts per value (seed "
-                      f"{grid.attrs.get('seed', '?')}), the same at every value")
+    footer.insert(-1, note)
     _add_footer(fig, footer)
     return fig
 
