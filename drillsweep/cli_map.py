@@ -17,26 +17,13 @@ from pathlib import Path
 from .errors import InputError
 from .jobs import Job, execute_sweep, file_attributes, resolve_out, run_job, settings_for
 from .options import (
-    EXIT_OK, add_integration_options, add_model_options, add_run_options, int_at_least,
-    model_changes, state_tuple,
+    EXIT_OK, add_model_options, add_point_options, int_at_least, model_changes, state_tuple,
 )
 
-#: Default span of every grid point [s]: the paper's sweeps' 1500 s, the last 100 s analysed.
-T_END, TRANSIENT = 1500.0, 1400.0
 
 
 samples_count = int_at_least("--samples", 1)
 seed_value = int_at_least("--seed", 0)
-
-
-def _add_grid_common(p: argparse.ArgumentParser) -> None:
-    add_integration_options(p)
-    p.add_argument("--max-peaks", type=int, default=None, metavar="N",
-                   help="peaks of x and phi_dot stored per point (64)")
-    p.add_argument("--out", default=None, metavar="FILE.h5",
-                   help="results file (default: a name derived from the command)")
-    add_run_options(p)
-    p.set_defaults(t_end_default=T_END, transient_default=TRANSIENT)
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -57,7 +44,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--follow", default=None, metavar="AXIS",
                    help="carry the final state along this axis (one followed chain per value of "
                         "the other axis), instead of restarting every point")
-    _add_grid_common(p)
+    add_point_options(p)
     p.set_defaults(func=run_job, job=partial(grid_job, kind="map"))
 
     p = sub.add_parser(
@@ -72,7 +59,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ldp", type=float, default=None, metavar="L", help="drill-pipe length [m]")
     p.add_argument("--ic-state", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
                    help="the components that are not axes (default zeros)")
-    _add_grid_common(p)
+    add_point_options(p)
     p.set_defaults(func=run_job, job=partial(grid_job, kind="basins"))
 
     p = sub.add_parser(
@@ -92,7 +79,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                    help="random initial states per parameter value (64)")
     p.add_argument("--seed", type=seed_value, default=1, metavar="S",
                    help="seed of the random initial states (1)")
-    _add_grid_common(p)
+    add_point_options(p)
     p.set_defaults(func=run_job, job=partial(grid_job, kind="fractions"))
 
 

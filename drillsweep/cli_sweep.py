@@ -11,7 +11,7 @@ from pathlib import Path
 from .errors import InputError
 from .jobs import Job, check_out, execute_sweep, resolve_out, run_job, settings_for
 from .options import (
-    EXIT_FAILED_POINTS, EXIT_OK, add_integration_options, add_model_options, add_run_options,
+    EXIT_FAILED_POINTS, EXIT_OK, add_integration_options, add_model_options, add_point_options,
     emit_json, model_changes, state_tuple,
 )
 
@@ -24,12 +24,7 @@ def _add_sweep_common(p: argparse.ArgumentParser, scenario: str, speed: bool) ->
     p.add_argument("--ic-state", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
                    help="initial state of restarted points and of each line's first point "
                         "(default zeros)")
-    add_integration_options(p)
-    p.add_argument("--max-peaks", type=int, default=None, metavar="N",
-                   help="peaks of x and phi_dot stored per point (64)")
-    p.add_argument("--out", default=None, metavar="FILE.h5",
-                   help="results file (default: a name derived from the command)")
-    add_run_options(p)
+    add_point_options(p)
 
 
 def add_commands(sub: argparse._SubParsersAction) -> None:
@@ -43,8 +38,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ic", choices=("restarted", "followed", "both"), default="both",
                    help="initial conditions: restarted (same start at every point), followed "
                         "(previous point's final state) or both (default)")
-    p.set_defaults(func=run_job, job=partial(sweep_job, sweep="length"), t_end_default=1500.0,
-                   transient_default=1400.0)
+    p.set_defaults(func=run_job, job=partial(sweep_job, sweep="length"))
 
     p = sub.add_parser(
         "frequency", help="rotary-speed sweep up and down (Section 4.2, Fig 15)",
@@ -62,8 +56,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ldp", type=float, default=None, metavar="L",
                    help="drill-pipe length [m] (preset: 4000)")
     p.add_argument("--ic", choices=("followed",), default="followed", help=argparse.SUPPRESS)
-    p.set_defaults(func=run_job, job=partial(sweep_job, sweep="frequency"), t_end_default=1500.0,
-                   transient_default=1400.0)
+    p.set_defaults(func=run_job, job=partial(sweep_job, sweep="frequency"))
 
     p = sub.add_parser(
         "attractors", help="one point from several initial states (Fig 11)",

@@ -213,3 +213,20 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
                    help="compute only share I of N into FILE.shard-I-of-N.h5 (followed lines "
                         "whole, restarted points spread evenly); default from "
                         "SLURM_ARRAY_TASK_ID / SLURM_ARRAY_TASK_COUNT when set")
+
+
+#: Default span of every point of a sweep or grid [s]: the paper's sweeps' 1500 s, with the last
+#: 100 s analysed (the scenarios' own spans are in drillsweep.presets).
+POINT_T_END, POINT_TRANSIENT = 1500.0, 1400.0
+
+
+def add_point_options(p: argparse.ArgumentParser) -> None:
+    """What every command of many points takes beside its own options: integration, stored
+    peaks, the results file and how the points run; the default span of its points."""
+    add_integration_options(p)
+    p.add_argument("--max-peaks", type=int, default=None, metavar="N",
+                   help="peaks of x and phi_dot stored per point (64)")
+    p.add_argument("--out", default=None, metavar="FILE.h5",
+                   help="results file (default: a name derived from the command)")
+    add_run_options(p)
+    p.set_defaults(t_end_default=POINT_T_END, transient_default=POINT_TRANSIENT)
