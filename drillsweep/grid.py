@@ -201,7 +201,8 @@ class GridSpec:
             if ax.is_state:
                 state[STATE_COMPONENTS.index(ax.target)] = ax.values[ij]
             elif ax.target == "sample":
-                omega = self.point_params(name, k).omega_mr
+                omega = (self.axes[0].values[i] if self.axes[0].target == "omega_mr"
+                         else self.base.omega_mr)         # the point's, without building it
                 for c, comp in enumerate(STATE_COMPONENTS):
                     lo, hi = FRACTION_BOX[comp]
                     scale = omega if comp == "phi_dot" else 1.0

@@ -319,3 +319,16 @@ def test_basins_and_fractions_files_hold_their_catalogue(files):
             assert np.allclose(frac.sum(axis=-1), 1.0)
             if kind == "fractions":
                 assert frac.shape[0] == 3 and "l_dp" in c
+
+
+def test_fractions_along_rpm_scale_the_speed_box_by_each_points_speed():
+    from drillsweep.grid import build_fractions
+
+    base, settings = resolve("frequency-sweep")
+    spec = build_fractions(base, settings, parse_axis("rpm=40:80:20", "param"), 3, 7)
+    for k in range(spec.n_points):
+        i, j = spec.index(k)
+        state, _ = spec.start_state(spec.group, k)
+        omega = spec.point_params(spec.group, k).omega_mr
+        assert omega == (40 + 20 * i) * RAD_S_PER_RPM
+        assert state[3] == omega * (2.0 * spec.draws[j][3])
