@@ -226,11 +226,19 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
     kind = str(f.attrs["sweep"])
     g = f[kind]
     r = Records.from_group(g)
-    if kind == "basins":
+    if "mapped" in g:                  # mapped against an atlas (drillsweep.mapper)
+        from .mapper import catalogue_entries, mapped_catalogue
+
+        labels, glob, frac = mapped_catalogue(f, r)
+        cat = Catalogue(labels, [e.representative for e in glob])
+        found = catalogue_entries(glob, labels, ENTRY_SECTIONS)
+    elif kind == "basins":
         cat, frac = basins(r)
+        found = entries(r, cat)
     else:
         cat, frac = continued(r, g["done"].shape)
-    write_catalogue(f, kind, cat.labels, entries(r, cat), frac)
+        found = entries(r, cat)
+    write_catalogue(f, kind, cat.labels, found, frac)
     if kind == "basins":
         write_basin_entropy(f, map_entropy(g["attractor"][()]).as_dict())
     for key, value in attributes().items():

@@ -60,6 +60,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ic-state", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
                    help="the components that are not axes (default zeros)")
     add_point_options(p)
+    add_mapper_options(p)
     p.set_defaults(func=run_job, job=partial(grid_job, kind="basins"))
 
     p = sub.add_parser(
@@ -80,7 +81,50 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=seed_value, default=1, metavar="S",
                    help="seed of the random initial states (1)")
     add_point_options(p)
+    add_mapper_options(p)
     p.set_defaults(func=run_job, job=partial(grid_job, kind="fractions"))
+
+
+def add_mapper_options(p: argparse.ArgumentParser) -> None:
+    """--mapper and its settings (drillsweep.mapper; defaults there)."""
+    from . import mapper as M
+
+    g = p.add_argument_group("attractor mapper (docs/MODEL.md, 'Mapping attractors')")
+    g.add_argument("--mapper", action="store_true",
+                   help="map each start onto the attractor it settles on (recurrences on the lobe "
+                        "section, early stop on a known attractor) instead of a fixed span")
+    g.add_argument("--cell", type=float, default=None, metavar="C",
+                   help=f"cell size in units of the section scales ({M.CELL:g})")
+    g.add_argument("--learn", type=int, default=None, metavar="N",
+                   help=f"starts that learn the atlas (per parameter value; {M.LEARN})")
+    g.add_argument("--hits", type=int, default=None, metavar="N",
+                   help=f"consecutive passages in an attractor's cells that label a start ({M.HITS})")
+    g.add_argument("--recurrences", type=int, default=None, metavar="N",
+                   help=f"consecutive recurrences that declare a new attractor ({M.RECURRENCES})")
+    g.add_argument("--locate", type=int, default=None, metavar="N",
+                   help=f"passages whose cells are a new attractor's ({M.LOCATE})")
+    g.add_argument("--piece", type=float, default=None, metavar="S",
+                   help=f"pieces a start is run in [s] ({M.PIECE:g})")
+    g.add_argument("--t-max", dest="t_max", type=float, default=None, metavar="S",
+                   help=f"maximum span of a start [s] ({M.T_MAX:g})")
+
+
+_MAPPER_FIELDS = ("cell", "learn", "hits", "recurrences", "locate", "piece", "t_max")
+
+
+def mapper_settings(args: argparse.Namespace):
+    """The MapperSettings of --mapper (None without); a mapper setting without --mapper is an
+    error."""
+    from .errors import InputError
+    from .mapper import MapperSettings
+
+    given = {k: getattr(args, k) for k in _MAPPER_FIELDS if getattr(args, k, None) is not None}
+    if not getattr(args, "mapper", False):
+        if given:
+            name = next(iter(given)).replace("_", "-")
+            raise InputError(f"--{name} is a mapper setting: give --mapper too")
+        return None
+    return MapperSettings(**given)
 
 
 # --- resolving ------------------------------------------------------------------------------------
@@ -108,7 +152,8 @@ def resolve_grid(args: argparse.Namespace, kind: str):
     if kind == "basins":
         axes = [parse_axis(a, "state") for a in args.axes]
         base, settings = _base(args, args.ldp)
-        return build_basins(base, settings, axes, args.ic_state or (0.0,) * 4, args.scenario)
+        return build_basins(base, settings, axes, args.ic_state or (0.0,) * 4, args.scenario,
+                            mapper_settings(args))
     text = (f"l_dp={args.ldp_range}" if args.ldp_range else
             f"rpm={args.rpm_range}" if args.rpm_range else args.axis)
     axis = parse_axis(text, "param")
@@ -116,7 +161,8 @@ def resolve_grid(args: argparse.Namespace, kind: str):
              "--rpm " + args.rpm_range if args.rpm_range else "--axis " + args.axis)
     refuse_given_twice(args, {axis.target: swept})
     base, settings = _base(args)
-    return build_fractions(base, settings, axis, args.samples, args.seed, args.scenario)
+    return build_fractions(base, settings, axis, args.samples, args.seed, args.scenario,
+                           mapper_settings(args))
 
 
 def default_out(spec) -> str:
@@ -154,12 +200,15 @@ def layout(spec):
     import numpy as np
 
     from .store import MAP_VARIABLES, Coord, GroupLayout
+    from .store.variables import MAPPER_VARIABLES
 
     dims = tuple(Coord(ax.target, np.asarray(ax.values), ax.unit, ax.long_name)
                  for ax in spec.axes)
     aux = tuple(Coord(ax.shown_name, ax.shown, ax.shown_unit, f"{ax.long_name} in {ax.shown_unit}",
                       dim=d) for d, ax in enumerate(spec.axes) if ax.shown_name)
     variables = MAP_VARIABLES
+    if getattr(spec, "mapper", None) is not None:
+        variables += MAPPER_VARIABLES
     if spec.kind != "map":
         variables += (("attractor", "i2", None, -1, "1", "number of the attractor reached "
                        "(catalogue; -1 failed or not analysed, -2 not catalogued)"),)

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
+from .mapper import MapperSettings, MapRun, check_mapper
 from .params import Params, numeric_field_names
 from .simulate import Settings, check_state
 from .units import RAD_S_PER_RPM, lbf, parse_force, parse_number
@@ -189,6 +190,20 @@ class GridSpec:
     seed: int | None = None         # fractions: the draws' seed ...
     draws: tuple[tuple[float, float, float, float], ...] = ()  # ... and the draws in [0, 1)^4
     version: str = field(default="")
+    mapper: MapperSettings | None = None     # basins, fractions: map starts (drillsweep.mapper)
+    atlases: tuple = field(default=(), compare=False)   # the learnt atlas (not in the spec)
+
+    @property
+    def point_runner(self) -> MapRun | None:
+        """With a mapper, each point is mapped against the learnt atlas (run_sweep)."""
+        if self.mapper is None:
+            return None
+        return MapRun(self.mapper, self.along, self.atlases)
+
+    @property
+    def along(self) -> str | None:
+        """The parameter of a fractions grid (None for basins)."""
+        return self.axes[0].target if self.kind == FRACTIONS else None
 
     @property
     def group(self) -> str:
@@ -256,6 +271,7 @@ class GridSpec:
             "seed": self.seed, "draws": [list(d) for d in self.draws],
             "fraction_box": FRACTION_BOX if self.kind == FRACTIONS else None,
             "drillsweep_version": self.version,
+            **({"mapper": self.mapper.to_dict()} if self.mapper is not None else {}),
         }
 
 
@@ -301,8 +317,16 @@ def build_map(base: Params, settings: Settings, axes: list[Axis], initial_state=
     return _validated(spec)
 
 
+def _mapper(settings: Settings, mapper: MapperSettings | None) -> MapperSettings | None:
+    if mapper is None:
+        return None
+    if settings.horizon == "decide":
+        raise InputError("--mapper and --horizon decide are two ways to end a start: give one")
+    return check_mapper(mapper)
+
+
 def build_basins(base: Params, settings: Settings, axes: list[Axis], initial_state=(0.0,) * 4,
-                 scenario: str = "") -> GridSpec:
+                 scenario: str = "", mapper: MapperSettings | None = None) -> GridSpec:
     """A grid over two initial-state components at one parameter point."""
     from ._version import __version__
 
@@ -313,12 +337,12 @@ def build_basins(base: Params, settings: Settings, axes: list[Axis], initial_sta
             raise InputError(f"--ic-state {comp} = {state[c]:g} {STATE_UNITS[comp]} is out of "
                              f"bounds (|{comp}| <= {STATE_BOUNDS[comp]:g})")
     spec = GridSpec(BASINS, scenario, base, settings.resolved(base), state, (axes[0], axes[1]),
-                    version=__version__)
+                    version=__version__, mapper=_mapper(settings, mapper))
     return _validated(spec)
 
 
 def build_fractions(base: Params, settings: Settings, axis: Axis, samples: int, seed: int,
-                    scenario: str = "") -> GridSpec:
+                    scenario: str = "", mapper: MapperSettings | None = None) -> GridSpec:
     """``samples`` seeded random initial states at every value of one parameter axis."""
     from ._version import __version__
 
@@ -330,5 +354,5 @@ def build_fractions(base: Params, settings: Settings, axis: Axis, samples: int, 
     spec = GridSpec(FRACTIONS, scenario, base, settings.resolved(base), (0.0,) * 4,
                     (axis, sample_axis(samples)), seed=seed,
                     draws=tuple(tuple(float(v) for v in row) for row in draws),
-                    version=__version__)
+                    version=__version__, mapper=_mapper(settings, mapper))
     return _validated(spec)

@@ -128,6 +128,10 @@ def execute_sweep(spec, out: str, args: argparse.Namespace, create: Callable[[],
     with writer:
         writer.append_history(f"{now_utc()} {command_line()}")
         try:
+            if getattr(spec, "mapper", None) is not None:
+                from .mapper import prepare
+
+                spec = prepare(spec, writer, backend, args.quiet)
             outcome = run_sweep(spec, writer, backend=backend, quiet=args.quiet,
                                 shard=args.shard_share, label=Path(out).name)
         except KeyboardInterrupt:

@@ -10,6 +10,7 @@ import h5py
 import numpy as np
 
 from ..errors import InputError
+from .atlas import ATLAS, same_atlas
 from .variables import variables_of
 from .write import _open_for_writing, check_writable, refuse_existing
 
@@ -67,6 +68,9 @@ def merge_shards(paths: list[str], out: str, overwrite: bool = False, finish=Non
                      if isinstance(dst[name], h5py.Group) and "done" in dst[name]}
             for i, p in enumerate(ordered[1:], start=1):
                 with h5py.File(p, "r") as src:
+                    if ATLAS in dst and not (ATLAS in src and same_atlas(dst, src)):
+                        raise InputError(f"shard {p} holds another atlas than {ordered[0]} "
+                                         "(mapped with other settings or code)")
                     for name, own in owner.items():
                         done = src[name]["done"][()].astype(bool)
                         clash = np.flatnonzero((done & (own >= 0)).ravel())

@@ -110,6 +110,14 @@ DECIDE_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
 )
 
 
+#: Per-point variables of a basins or fractions grid mapped by drillsweep.mapper.
+MAPPER_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
+    ("mapped", "i2", None, -1, "1", "the atlas attractor the start settled on (>= 0), or -2 a new one, -3 stuck, -4 none by the maximum span, -5 failed (-1 not computed)"),
+    ("mapped_at", "f8", None, np.nan, "s", "time of the passage that labelled the start"),
+    ("t_simulated", "f8", None, np.nan, "s", "time integrated for the start in all"),
+)
+
+
 #: Per-member variables of an escape ensemble (drillsweep.escape), after the others.
 ESCAPE_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
     ("escaped", "i1", None, -1, "1", "the member left the state (1), or was censored (0)"),
@@ -138,7 +146,8 @@ def variables_of(group) -> tuple[tuple[str, str, str | None, object, str, str], 
             + (MAP_VARIABLES if "severity" in group else ())
             + (SHOOT_VARIABLES if "periodic" in group else ())
             + (DECIDE_VARIABLES if "decision" in group else ())
-            + (ESCAPE_VARIABLES if "escaped" in group else ()))
+            + (ESCAPE_VARIABLES if "escaped" in group else ())
+            + (MAPPER_VARIABLES if "mapped" in group else ()))
 
 
 #: Variables that differ between identical runs (timings): excluded from bitwise comparisons.

@@ -1,0 +1,558 @@
+"""Which attractor a start reaches, without a fixed horizon: a recurrences mapper on the section.
+
+In the spirit of Attractors.jl's ``AttractorsViaRecurrences`` (Datseris & Wagemakers, Chaos 32,
+023104, 2022), on the lobe-passage section of :mod:`drillsweep.classify`. Each passage
+(x, x_dot, theta, phi_dot) falls in a **cell**: floor(x / (c s_0)), floor(x_dot / (c s_0 n_b
+omega_mr)), floor(phi_dot / (c omega_mr / 10)) with the cell size ``c`` (:data:`CELL`, in units
+of :func:`drillsweep.classify.section_scales`; the table angle theta is left out: it follows the
+other three closely and a fourth axis multiplies the cells a chaotic state needs, so that it
+takes several times longer to recur). A start is run in pieces (:class:`MapRun`) and its
+passages are followed one by one (:class:`Tracker`):
+
+* **known attractor**: :data:`HITS` consecutive passages in the cells of one attractor of the
+  atlas label the start with it, and its run stops (the early stop);
+* **new attractor**: :data:`RECURRENCES` consecutive passages in cells the start itself has
+  visited before declare that it has found an attractor; it then runs :data:`LOCATE` passages
+  more, whose cells are the attractor's. A locate window of which less than
+  :data:`LOCATE_SEEN` falls in cells seen before it is a start still on its way (a slow
+  approach, or a chaotic transient that it left): the recurrence count starts again from there.
+  This is the mapper's guard against the first failure mode of the research note
+  (``../shared/research/attractor-identification.md``): slow convergence read as an attractor;
+* **stuck**: a piece without a lobe passage and with the bit stuck throughout: its own label
+  (a start that sticks forever has no passages to follow);
+* **unmapped**: none of these by the maximum span ``t_max``.
+
+A grid is mapped in two stages, each a pure function of the spec, so that the answer is the same
+wherever the points run. **Learn**: :data:`LEARN` starts spread evenly over the grid (per value
+of the parameter, for ``fractions``) are mapped with an empty atlas; the cells of the attractors
+they locate make the **atlas**, in learn order, an attractor that shares at least
+:data:`MERGE_SHARE` of its cells (of the smaller set) with one before it being the same one found
+twice (merged, not an error: the second failure mode). **Map**: every start is then mapped
+against the frozen atlas; a start that finds an attractor the atlas lacks is labelled *new* and
+keeps its last passages; the catalogue (:func:`labels`) joins a new one to the atlas attractor
+whose cells hold at least half its passages, else to the first new one whose passages share
+:data:`MERGE_SHARE` of their cells, else opens an entry. Crossings that graze (phi_dot -> 0+,
+where the section is ill-conditioned) fall in the cells of the lowest phi_dot row and need no
+special case: they are passages of the attractor like the others.
+
+Each attractor of the atlas keeps its cells and a window of the start that found it, run on
+from the end of its locate passages for :data:`drillsweep.decide.FINAL_WINDOW` seconds with the
+tangent (class with the exponent, flags, extrema and last passages: over the attractor, not over
+a start's transient).
+Along a parameter (``fractions``), attractors of neighbouring values are matched by the
+Hausdorff distance between their cell sets (:func:`hausdorff`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .params import Params
+from .settings import Settings
+
+#: Cell size in units of the section scales (x: s_0, x_dot: s_0 n_b omega_mr, phi_dot:
+#: omega_mr / 10). Measured at 2690 m (5000 lbf): the small chaotic state fills 181 cells, the
+#: large stick-slipping attractor 144, none shared; at half the size the small state does not
+#: recur 100 times in a row within 1200 s.
+CELL = 4.0
+#: Consecutive passages in already visited cells of its own that declare a new attractor.
+RECURRENCES = 100
+#: Passages run after that whose cells are the attractor's.
+LOCATE = 600
+#: Fraction of the locate passages that must fall in cells seen before them.
+LOCATE_SEEN = 0.9
+#: Consecutive passages in one atlas attractor's cells that label a start with it.
+HITS = 30
+#: Shared cells (of the smaller set) at which two located attractors are the same one.
+MERGE_SHARE = 0.1
+#: Starts mapped with an empty atlas to learn it (per parameter value for fractions).
+LEARN = 16
+#: [s] Pieces a start is run in; the tracker reads each piece's passages.
+PIECE = 50.0
+#: [s] Default maximum span of a start.
+T_MAX = 3000.0
+#: Lobe passages kept per piece, per lobe rate n_b omega_mr / 2 pi (slip phases turn faster).
+PASSAGE_MARGIN = 3.0
+#: Labels of a start that reached no atlas attractor.
+NEW, STUCK, UNMAPPED, FAILED = -2, -3, -4, -5
+OUTCOMES = {NEW: "new", STUCK: "stuck", UNMAPPED: "unmapped", FAILED: "failed"}
+#: Cell keys pack three cell indices of |index| < 2**20 into one int64.
+_OFF = 1 << 20
+_SPAN = 1 << 21
+
+
+@dataclass(frozen=True)
+class MapperSettings:
+    """How starts are mapped (module docstring); part of the spec."""
+
+    cell: float = CELL
+    recurrences: int = RECURRENCES
+    locate: int = LOCATE
+    hits: int = HITS
+    learn: int = LEARN
+    piece: float = PIECE
+    t_max: float = T_MAX
+
+    def to_dict(self) -> dict[str, object]:
+        return {"cell": self.cell, "recurrences": self.recurrences, "locate": self.locate,
+                "hits": self.hits, "learn": self.learn, "piece": self.piece, "t_max": self.t_max,
+                "locate_seen": LOCATE_SEEN, "merge_share": MERGE_SHARE}
+
+
+def check_mapper(m: MapperSettings) -> MapperSettings:
+    """One-line InputErrors for settings the mapper cannot work with."""
+    if not (math.isfinite(m.cell) and m.cell > 0):
+        raise InputError(f"--cell must be positive, got {m.cell:g}")
+    for name, v in (("--recurrences", m.recurrences), ("--locate", m.locate),
+                    ("--hits", m.hits), ("--learn", m.learn)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+            raise InputError(f"{name} must be a whole number of at least 1, got {v!r}")
+    if not (math.isfinite(m.piece) and m.piece > 0):
+        raise InputError(f"--piece must be positive, got {m.piece:g}")
+    if not (math.isfinite(m.t_max) and m.t_max >= m.piece):
+        raise InputError(f"--t-max {m.t_max:g} s must be at least one piece ({m.piece:g} s)")
+    return m
+
+
+def cell_widths(params: Params, cell: float) -> np.ndarray:
+    """Widths of the cells in (x, x_dot, phi_dot) [m, m/s, rad/s]."""
+    from .classify import section_scales
+    from .params import derive
+
+    c = derive(params)
+    s = section_scales(c.s_0, c.n_b, c.omega_mr)
+    return cell * np.array([s[0], s[1], s[3] / 10.0])
+
+
+def cell_keys(points: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    """The cell key (int64) of each section point (n, 4: x, x_dot, theta, phi_dot)."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 4)[:, [0, 1, 3]]
+    idx = np.clip(np.floor(pts / widths), -_OFF + 1, _OFF - 1).astype(np.int64) + _OFF
+    return (idx[:, 0] * _SPAN + idx[:, 1]) * _SPAN + idx[:, 2]
+
+
+def key_cells(keys: np.ndarray) -> np.ndarray:
+    """The cell indices (n, 3) of keys (the inverse of :func:`cell_keys`)."""
+    keys = np.asarray(keys, dtype=np.int64)
+    return np.column_stack([keys // (_SPAN * _SPAN), (keys // _SPAN) % _SPAN, keys % _SPAN]) - _OFF
+
+
+def hausdorff(a: np.ndarray, b: np.ndarray) -> float:
+    """Hausdorff distance between two cell-key sets, in cells (L-infinity between indices)."""
+    ca, cb = key_cells(a), key_cells(b)
+    if not len(ca) or not len(cb):
+        return math.inf
+    d = np.max(np.abs(ca[:, None, :] - cb[None, :, :]), axis=2)
+    return float(max(d.min(axis=1).max(), d.min(axis=0).max()))
+
+
+def share(a: np.ndarray, b: np.ndarray) -> float:
+    """Shared cells of two sorted key sets, as a fraction of the smaller one."""
+    if not len(a) or not len(b):
+        return 0.0
+    return np.intersect1d(a, b, assume_unique=True).size / min(len(a), len(b))
+
+
+@dataclass
+class Tracker:
+    """The recurrence state of one start, fed its passages' cell keys in time order."""
+
+    m: MapperSettings
+    atlas_keys: np.ndarray            # sorted keys of the atlas (this parameter value)
+    atlas_ids: np.ndarray             # the attractor of each key
+    visited: set = field(default_factory=set)
+    recurring: int = 0
+    locating: list | None = None
+    seen: set | None = None
+    current: int = -1
+    hits: int = 0
+    label: int | None = None          # set when decided
+    cells: np.ndarray | None = None   # a new attractor's cells
+
+    def feed(self, keys: np.ndarray) -> int:
+        """Take passages until the start is labelled; returns how many were used."""
+        where = np.searchsorted(self.atlas_keys, keys)
+        where = np.minimum(where, max(len(self.atlas_keys) - 1, 0))
+        found = (self.atlas_keys[where] == keys) if len(self.atlas_keys) else np.zeros(len(keys), bool)
+        ids = np.where(found, self.atlas_ids[where] if len(self.atlas_ids) else -1, -1)
+        for n, (key, a) in enumerate(zip(keys.tolist(), ids.tolist())):
+            if a >= 0:
+                self.hits = self.hits + 1 if a == self.current else 1
+                self.current = a
+                if self.hits >= self.m.hits:
+                    self.label = a
+                    return n + 1
+            else:
+                self.current, self.hits = -1, 0
+            if self._recur(key):
+                return n + 1
+        return len(keys)
+
+    def _recur(self, key: int) -> bool:
+        if self.locating is not None:
+            self.locating.append(key)
+            if len(self.locating) < self.m.locate:
+                return False
+            inside = sum(k in self.seen for k in self.locating) / len(self.locating)
+            if inside >= LOCATE_SEEN:
+                self.label, self.cells = NEW, np.unique(np.array(self.locating, dtype=np.int64))
+                return True
+            self.visited, self.recurring = set(self.locating), 0     # still on its way
+            self.locating = self.seen = None
+            return False
+        if key in self.visited:
+            self.recurring += 1
+            if self.recurring >= self.m.recurrences:
+                self.locating, self.seen = [], set(self.visited)
+        else:
+            self.visited.add(key)
+            self.recurring = 0
+        return False
+
+
+@dataclass(frozen=True)
+class MapRun:
+    """Maps one start in pieces against an atlas (a point runner: picklable, so loky and dask
+    workers take it). ``atlases``: per value of ``along`` (the parameter of a fractions grid,
+    None for basins), the atlas's sorted keys and their attractor numbers. Returns the point
+    record of its last piece (stitched like an escape member) with ``mapped``, ``mapped_at``
+    and ``t_simulated``; while learning (``learning``) also ``cells``, a new attractor's keys."""
+
+    m: MapperSettings
+    along: str | None = None
+    atlases: tuple = ()               # ((value, keys, ids), ...)
+    learning: bool = False
+
+    def atlas(self, params: Params) -> tuple[np.ndarray, np.ndarray]:
+        value = None if self.along is None else float(getattr(params, self.along))
+        for v, keys, ids in self.atlases:
+            if v == value or self.along is None:
+                return np.asarray(keys, np.int64), np.asarray(ids, np.int64)
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+
+    def __call__(self, params: Params, settings: Settings, state: np.ndarray, phi_mr0: float
+                 ) -> dict[str, object]:
+        from .decide import run_pieces, stitch
+        from .escape import piece_ends
+        from .params import derive
+        from .sweep import point_record
+
+        c = derive(params)
+        keep = math.ceil(self.m.piece * PASSAGE_MARGIN * c.n_b * c.omega_mr / (2.0 * math.pi))
+        base = settings.replace(transient=0.0, classify=True, horizon="fixed", shoot=False,
+                                max_sections=max(settings.max_sections, keep))
+        ends = [float(e) for e in piece_ends(self.m.piece, self.m.t_max)]
+        plan = [(base.replace(t_end=e - p), False) for p, e in zip([0.0, *ends[:-1]], ends)]
+        tracker = Tracker(self.m, *self.atlas(params))
+        widths = cell_widths(params, self.m.cell)
+        y0 = np.array(state, dtype=np.float64)
+        pieces, t, at = [], 0.0, math.nan
+        for end, p in zip(ends, run_pieces(params, plan, y0, phi_mr0)):
+            pieces.append(p)
+            if not p.ok:
+                tracker.label = FAILED
+                break
+            sec = np.asarray(p.sections, dtype=np.float64)
+            if sec.shape[0] == 0:
+                if p.stick_fraction >= 1.0:
+                    tracker.label, at = STUCK, end
+                    t = end
+                    break
+            else:
+                used = tracker.feed(cell_keys(sec[:, 1:], widths))
+                if tracker.label is not None:
+                    at = float(sec[used - 1, 0]) + end - p.settings.t_end
+                    t = end
+                    break
+            t = end
+        if self.learning and tracker.label == NEW:
+            # the attractor's own window, with the exponent: its class, flags and extrema
+            from .decide import FINAL_WINDOW
+
+            state, phi = pieces[-1].handover()
+            window = base.replace(t_end=FINAL_WINDOW, max_sections=max(
+                base.max_sections, math.ceil(FINAL_WINDOW / self.m.piece * keep)))
+            pieces.append(next(run_pieces(params, [(window, True)], state, phi)))
+            t += FINAL_WINDOW
+        last = pieces[-1]
+        start = t - last.settings.t_end if last.ok else t
+        rec = point_record(stitch(base.replace(t_end=max(self.m.t_max, t)), y0, phi_mr0,
+                                  pieces, last, start, None))
+        rec["mapped"] = UNMAPPED if tracker.label is None else tracker.label
+        rec["mapped_at"] = at
+        rec["t_simulated"] = float(sum(q.t_reached for q in pieces))
+        if self.learning:
+            rec["cells"] = tracker.cells if tracker.cells is not None else np.zeros(0, np.int64)
+        return rec
+
+    def to_dict(self) -> dict[str, object]:
+        return self.m.to_dict()
+
+
+# --- the atlas ------------------------------------------------------------------------------------
+
+def learn_points(n_points: int, learn: int) -> list[int]:
+    """The flat indices of the learn starts among ``n_points``: ``learn`` evenly spread."""
+    n = min(learn, n_points)
+    return sorted({int(i * n_points // n) for i in range(n)})
+
+
+@dataclass
+class Attractor:
+    """One attractor of the atlas: its cells and the learn record that located it."""
+
+    keys: np.ndarray
+    record: dict
+    learned_from: int
+
+
+def build_atlas(learned: list[tuple[int, dict]]) -> list[Attractor]:
+    """The attractors the learn records located, merged in learn order (module docstring)."""
+    atlas: list[Attractor] = []
+    for k, rec in learned:
+        if rec.get("mapped") != NEW or not len(rec["cells"]):
+            continue
+        keys = np.asarray(rec["cells"], dtype=np.int64)
+        same = [a for a in atlas if share(a.keys, keys) >= MERGE_SHARE]
+        if same:
+            same[0].keys = np.union1d(same[0].keys, keys)
+            for other in same[1:]:
+                same[0].keys = np.union1d(same[0].keys, other.keys)
+                atlas.remove(other)
+        else:
+            atlas.append(Attractor(keys, rec, k))
+    return atlas
+
+
+def atlas_table(atlas: list[Attractor]) -> tuple[np.ndarray, np.ndarray]:
+    """(sorted keys, attractor of each key) of an atlas (cells are the attractors' own: merged
+    attractors share none)."""
+    if not atlas:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    keys = np.concatenate([a.keys for a in atlas])
+    ids = np.concatenate([np.full(len(a.keys), i, np.int64) for i, a in enumerate(atlas)])
+    order = np.argsort(keys, kind="stable")
+    keys, ids = keys[order], ids[order]
+    first = np.concatenate([[True], keys[1:] != keys[:-1]])
+    return keys[first], ids[first]
+
+
+# --- the learn stage ------------------------------------------------------------------------------
+
+def learn(spec, backend) -> list[list[Attractor]]:
+    """Map the learn starts of ``spec`` (a basins or fractions GridSpec with a mapper) with an
+    empty atlas on ``backend`` and build one atlas per value of the parameter (one for basins).
+    A pure function of the spec: each start is, and the atlas is built in learn order."""
+    from .sweep import run_point
+
+    n0, n1 = spec.shape
+    rows, per_row = (range(n0), n1) if spec.along is not None else ([0], n0 * n1)
+    runner = MapRun(spec.mapper, spec.along, (), learning=True)
+    wave = []
+    for i in rows:
+        for j in learn_points(per_row, spec.mapper.learn):
+            k = i * per_row + j
+            wave.append(((i, k), (spec.point_params(spec.group, k), spec.settings,
+                                  *spec.start_state(spec.group, k), runner)))
+    records: dict[tuple[int, int], dict] = {}
+    if backend is None:
+        records = {key: run_point(*args) for key, args in wave}
+    else:
+        with backend:
+            for key, rec in backend.map(wave):
+                records[key] = rec
+    return [build_atlas([(k, records[(i, k)]) for (ii, k) in sorted(records) if ii == i])
+            for i in rows]
+
+
+def read_atlases(f) -> list[list[Attractor]]:
+    """The atlases stored in an open file (store.atlas), one per parameter value."""
+    from .store.atlas import read_atlas
+
+    return [[Attractor(*a) for a in atlas] for atlas in read_atlas(f)]
+
+
+def attach(spec, atlases: list[list[Attractor]]):
+    """The spec whose point runner maps against ``atlases`` (one per parameter value)."""
+    from dataclasses import replace
+
+    values = ([None] if spec.along is None
+              else [float(v) for v in spec.axes[0].values])
+    table = tuple((v, *atlas_table(a)) for v, a in zip(values, atlases))
+    return replace(spec, atlases=table)
+
+
+def prepare(spec, writer, backend, quiet: bool = False):
+    """The spec ready to map its points: the atlas read from the file (a resume, a shard) or
+    learnt now and written into it first (store.atlas)."""
+    import sys
+
+    from .store.atlas import has_atlas, write_atlas
+    from .sweep import _Interrupts
+
+    f = writer.f
+    if has_atlas(f):
+        return attach(spec, read_atlases(f))
+    n0, n1 = spec.shape
+    per_row = n1 if spec.along is not None else n0 * n1
+    pts = learn_points(per_row, spec.mapper.learn)
+    if not quiet:
+        rows = f" at each of {n0} values" if spec.along is not None else ""
+        print(f"learning the atlas from {len(pts)} starts{rows}", file=sys.stderr)
+    with _Interrupts():
+        atlases = learn(spec, backend)
+    widths = [cell_widths(spec.point_params(spec.group, i * per_row), spec.mapper.cell)
+              for i in range(len(atlases))]
+    write_atlas(f, atlases, spec.mapper.to_dict(), pts, np.array(widths))
+    return attach(spec, atlases)
+
+
+# --- the catalogue of a mapped grid ---------------------------------------------------------------
+
+#: Along a parameter, attractors of neighbouring values are the same one when their Hausdorff
+#: distance is at most this many cells (of the later value).
+MATCH_CELLS = 3.0
+#: A new attractor joins an atlas one when this share of its passages lie in its cells.
+JOIN_SHARE = 0.5
+
+
+@dataclass
+class _Entry:
+    """One attractor of one parameter value in a mapped grid's catalogue."""
+
+    record: dict            # class, flags, extrema, section_points
+    representative: int     # flat grid index
+    cloud: np.ndarray       # (n, 3) section points (x, x_dot, phi_dot) [SI], for matching
+    stuck: bool = False
+
+
+def _cloud_of_keys(keys: np.ndarray, widths: np.ndarray) -> np.ndarray:
+    return (key_cells(keys) + 0.5) * widths
+
+
+def _cloud_of_sections(sec: np.ndarray) -> np.ndarray:
+    s = sec[np.isfinite(sec[:, 0])]
+    return s[:, [1, 2, 4]]
+
+
+def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarray,
+                 widths: np.ndarray) -> tuple[list[_Entry], np.ndarray]:
+    """The entries of one value (its atlas, then new attractors and stuck starts in point order)
+    and each of its points' local label (-1 failed, -2 not catalogued)."""
+    entries = [_Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths)) for a in atlas]
+    keys_of = [a.keys for a in atlas]
+    labels = np.full(len(points), -1, dtype=np.int64)
+    stuck_entry = None
+    new_entries: list[tuple[int, np.ndarray]] = []     # (entry, keys of its first passages)
+    for n, k in enumerate(points):
+        if not r.ok[k] or mapped[k] in (FAILED, -1):
+            continue
+        m = int(mapped[k])
+        if m >= 0:
+            labels[n] = m
+        elif m == UNMAPPED:
+            labels[n] = -2
+        elif m == STUCK:
+            if stuck_entry is None:
+                stuck_entry = len(entries)
+                entries.append(_Entry(_record(r, k), int(k), np.zeros((0, 3)), stuck=True))
+            labels[n] = stuck_entry
+        else:                                            # NEW: join, or open an entry
+            sec = r.sections[k]
+            keys = np.unique(cell_keys(sec[np.isfinite(sec[:, 0])][:, 1:], widths))
+            inside = [np.isin(keys, a).mean() if len(keys) else 0.0 for a in keys_of]
+            if inside and max(inside) >= JOIN_SHARE:
+                labels[n] = int(np.argmax(inside))
+                continue
+            for e, first in new_entries:
+                if share(first, keys) >= MERGE_SHARE:
+                    labels[n] = e
+                    break
+            else:
+                labels[n] = len(entries)
+                new_entries.append((len(entries), keys))
+                entries.append(_Entry(_record(r, k), int(k), _cloud_of_sections(sec)))
+    return entries, labels
+
+
+def entry_distance(a: _Entry, b: _Entry, widths: np.ndarray) -> float:
+    """Hausdorff distance between two entries' clouds in cells of ``widths`` (L-infinity);
+    stuck entries are at 0 from each other and infinitely far from the others."""
+    if a.stuck or b.stuck:
+        return 0.0 if a.stuck and b.stuck else math.inf
+    if not len(a.cloud) or not len(b.cloud):
+        return math.inf
+    d = np.max(np.abs(a.cloud[:, None, :] - b.cloud[None, :, :]) / widths, axis=2)
+    return float(max(d.min(axis=1).max(), d.min(axis=0).max()))
+
+
+def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray]:
+    """Labels (per point), entries and fractions of a mapped basins or fractions file: per
+    value its entries (:func:`_row_entries`); along a parameter, matched to the latest
+    occurrence of every attractor numbered so far by :func:`entry_distance`, closest first,
+    each at most once, within :data:`MATCH_CELLS`."""
+    kind = str(f.attrs["sweep"])
+    g = f[kind]
+    mapped = g["mapped"][()].reshape(-1)
+    atlases = read_atlases(f)
+    n0, n1 = g["done"].shape
+    rows = n0 if kind == "fractions" else 1
+    per_row = n1 if kind == "fractions" else n0 * n1
+    labels = np.full(n0 * n1, -1, dtype=np.int64)
+    glob: list[_Entry] = []
+    latest: dict[int, _Entry] = {}
+    fractions = []
+    for i in range(rows):
+        pts = np.arange(i * per_row, (i + 1) * per_row)
+        widths = f["atlas"]["widths"][i]
+        entries, local = _row_entries(r, atlases[i], mapped, pts, widths)
+        pairs = sorted((entry_distance(last, e, widths), gid, j)
+                       for j, e in enumerate(entries) for gid, last in latest.items())
+        assign: dict[int, int] = {}
+        taken: set[int] = set()
+        for d, gid, j in pairs:
+            if d <= MATCH_CELLS and j not in assign and gid not in taken:
+                assign[j], _ = gid, taken.add(gid)
+        for j, e in enumerate(entries):
+            if j not in assign:
+                assign[j] = len(glob)
+                glob.append(e)
+            latest[assign[j]] = e
+        lab = np.array([assign[v] if v >= 0 else v for v in local], dtype=np.int64)
+        labels[pts] = lab
+        fractions.append(lab)
+    frac = np.zeros((rows, len(glob)))
+    for i, lab in enumerate(fractions):
+        good = lab[lab != -1]
+        if good.size:
+            frac[i] = np.bincount(good[good >= 0], minlength=len(glob)) / good.size
+    return labels, glob, (frac[0] if kind == "basins" else frac)
+
+
+def _record(r, k: int) -> dict:
+    return {"attractor_class": int(r.kind[k]), "stick_slip": int(r.stick_slip[k]),
+            "bit_bounce": int(r.bit_bounce[k]), "period": int(r.period[k]),
+            "x_max": float(r.x_max[k]), "x_min": float(r.x_min[k]),
+            "phidot_max": float(r.pd_max[k]), "phidot_min": float(r.pd_min[k]),
+            "section_points": r.sections[k]}
+
+
+def catalogue_entries(glob: list[_Entry], labels: np.ndarray, keep: int) -> dict[str, np.ndarray]:
+    """What the file keeps of each entry (catalogue.entries' fields)."""
+    names = ("attractor_class", "stick_slip", "bit_bounce", "period", "x_max", "x_min",
+             "phidot_max", "phidot_min")
+    out = {n: np.array([e.record[n] for e in glob]) for n in names}
+    out["representative"] = np.array([e.representative for e in glob], dtype=np.int64)
+    good = labels[labels >= 0]
+    out["points"] = np.bincount(good, minlength=len(glob)).astype(np.int64)
+    sec = np.full((len(glob), keep, 5), np.nan)
+    for j, e in enumerate(glob):
+        s = np.asarray(e.record["section_points"], dtype=np.float64)
+        s = s[np.isfinite(s[:, 0])][-keep:]
+        sec[j, :len(s)] = s
+    out["section_points"] = sec
+    return out

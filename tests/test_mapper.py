@@ -1,0 +1,260 @@
+"""The recurrences attractor mapper (drillsweep.mapper): the tracker's rules on hand-made passages,
+cells and distances, merging an attractor found twice, and mapped basins and fractions files —
+points equal to direct runs against the stored atlas, early stops, the same file whatever runs
+the points (jobs, threads, shards + merge, dask), resume, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+from sweep_helpers import assert_same_results, cli, cli_inproc
+
+from drillsweep import mapper as M
+
+MAPPED = ["basins", "--wob", "5000", "--set", "l_dp=2690", "--axis", "x=-0.01:0.0125:0.0075",
+          "--axis", "x_dot=-0.012:0.0105:0.0075", "--mapper", "--learn", "4",
+          "--recurrences", "40", "--locate", "80", "--hits", "10", "--t-max", "800", "--quiet"]
+FRACTIONS = ["fractions", "--wob", "5000", "--ldp", "2650:2750:100", "--samples", "6",
+             "--seed", "3", "--mapper", "--learn", "3", "--recurrences", "40", "--locate", "80",
+             "--hits", "10", "--t-max", "800", "--quiet"]
+
+
+# --- the tracker on hand-made passages ------------------------------------------------------------
+
+def settings(**kw) -> M.MapperSettings:
+    return M.MapperSettings(**{"recurrences": 5, "locate": 10, "hits": 3, **kw})
+
+
+def test_a_repeating_orbit_is_a_new_attractor_after_its_recurrences_and_locate():
+    t = M.Tracker(settings(), np.zeros(0, np.int64), np.zeros(0, np.int64))
+    orbit = np.array([11, 22, 33] * 20, dtype=np.int64)
+    used = t.feed(orbit)
+    # 3 first visits, 5 recurrences start the locate, 10 locate passages end it
+    assert (t.label, used) == (M.NEW, 3 + 5 + 10)
+    assert t.cells.tolist() == [11, 22, 33]
+
+
+def test_a_locate_window_mostly_outside_the_seen_cells_starts_the_count_again():
+    t = M.Tracker(settings(), np.zeros(0, np.int64), np.zeros(0, np.int64))
+    seq = [1, 2] * 4 + list(range(100, 110))          # recurs, then moves on while locating
+    assert t.feed(np.array(seq, dtype=np.int64)) == len(seq) and t.label is None
+    assert t.feed(np.array([200, 201] * 20, dtype=np.int64)) < 40 and t.label == M.NEW
+    assert t.cells.tolist() == [200, 201]
+
+
+def test_consecutive_hits_on_a_known_attractor_label_the_start():
+    keys, ids = np.array([5, 6, 7, 9], np.int64), np.array([0, 0, 1, 1], np.int64)
+    t = M.Tracker(settings(), keys, ids)
+    # 5 then 9 (another attractor) resets the count; 7, 9, 7 are three hits on attractor 1
+    assert t.feed(np.array([5, 9, 40, 7, 9, 7, 5, 5], np.int64)) == 6 and t.label == 1
+
+
+def test_cell_keys_round_trip_and_distances():
+    w = np.array([1e-3, 1e-2, 0.3])
+    pts = np.array([[0.0105, -0.025, 0.0, 0.95], [-0.003, 0.004, 1.0, 0.1]])
+    cells = M.key_cells(M.cell_keys(pts, w))
+    assert cells.tolist() == [[10, -3, 3], [-3, 0, 0]]
+    a, b = M.cell_keys(pts[:1], w), M.cell_keys(pts, w)
+    assert M.hausdorff(a, a) == 0.0 and M.hausdorff(a, b) == 13.0
+    assert M.share(np.sort(a), np.sort(b)) == 1.0
+
+
+def test_an_attractor_found_twice_is_merged_and_a_disjoint_one_kept():
+    def rec(cells):
+        return {"mapped": M.NEW, "cells": np.array(cells, np.int64)}
+    atlas = M.build_atlas([(0, rec([1, 2, 3, 4])), (5, rec([50, 51])), (9, rec([3, 4, 5, 6])),
+                           (12, {"mapped": M.UNMAPPED, "cells": np.zeros(0, np.int64)})])
+    assert [a.keys.tolist() for a in atlas] == [[1, 2, 3, 4, 5, 6], [50, 51]]
+    assert [a.learned_from for a in atlas] == [0, 5]
+    keys, ids = M.atlas_table(atlas)
+    assert keys.tolist() == [1, 2, 3, 4, 5, 6, 50, 51] and ids.tolist() == [0] * 6 + [1] * 2
+
+
+def test_learn_points_spread_over_the_grid():
+    assert M.learn_points(100, 4) == [0, 25, 50, 75]
+    assert M.learn_points(3, 16) == [0, 1, 2]
+
+
+# --- mapped files ---------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("mapped")
+    mp = pytest.MonkeyPatch()
+    try:
+        assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "ref.h5"], d, mp) == 0
+        assert cli_inproc([*FRACTIONS, "--jobs", "1", "--out", "frac.h5"], d, mp) == 0
+    finally:
+        mp.undo()
+    return d
+
+
+def assert_same_mapped(a, b) -> None:
+    assert_same_results(a, b)
+    with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
+        for g in ("atlas", "catalogue"):
+            assert set(fa[g]) == set(fb[g])
+            for name in fa[g]:
+                x, y = fa[g][name][()], fb[g][name][()]
+                same = x.tolist() == y.tolist() if x.dtype == object else x.tobytes() == y.tobytes()
+                assert same, (g, name)
+            assert {k: repr(v) for k, v in fa[g].attrs.items()} == \
+                   {k: repr(v) for k, v in fb[g].attrs.items()}
+
+
+def test_points_equal_direct_runs_against_the_stored_atlas(reference):
+    from drillsweep.simulate import Params, Settings
+
+    with h5py.File(reference / "ref.h5", "r") as f:
+        spec = json.loads(f.attrs["spec_json"])
+        g = f["basins"]
+        mapped, at, tsim = g["mapped"][()].ravel(), g["mapped_at"][()].ravel(), g["t_simulated"][()].ravel()
+        x_max, init = g["x_max"][()].ravel(), g["initial_state"][()].reshape(-1, 4)
+        atlases = M.read_atlases(f)
+        n_att = int(f["catalogue"].attrs["n_attractors"])
+        labels = f["basins"]["attractor"][()].ravel()
+    m = M.MapperSettings(**{k: spec["mapper"][k] for k in ("cell", "recurrences", "locate",
+                                                           "hits", "learn", "piece", "t_max")})
+    run = M.MapRun(m, None, ((None, *M.atlas_table(atlases[0])),))
+    params, s = Params(**spec["params"]), Settings(**spec["settings"])
+    for k in (0, 5, 15):
+        rec = run(params, s, init[k], 0.0)
+        assert (rec["mapped"], rec["mapped_at"], rec["t_simulated"], rec["x_max"]) == \
+               (mapped[k], at[k], tsim[k], x_max[k])
+    assert len(atlases[0]) == 2 and n_att == 2
+    assert set(mapped.tolist()) == {0, 1} and np.array_equal(labels, mapped)
+    # every start was labelled early: well inside the maximum span, after its label's passage
+    assert np.all(tsim < 800.0) and np.all(at <= tsim)
+
+
+def test_the_catalogue_holds_the_atlas_attractors_with_their_own_windows(reference):
+    with h5py.File(reference / "ref.h5", "r") as f:
+        c, a = f["catalogue"], f["atlas"]
+        n = int(c.attrs["n_attractors"])
+        assert np.array_equal(c["representative"][:n], a["learned_from"][()])
+        assert np.array_equal(c["x_max"][:n], a["x_max"][()])
+        assert c["points"][:n].sum() == 16
+        assert abs(c["fraction"][:n].sum() - 1.0) < 1e-12
+        # the two attractors are told apart: the large one reaches x > 12 mm, the small one not
+        assert sorted(c["x_max"][:n] > 0.012) == [False, True]
+
+
+def test_fractions_learn_an_atlas_per_value_and_match_along_it(reference):
+    with h5py.File(reference / "frac.h5", "r") as f:
+        a, c = f["atlas"], f["catalogue"]
+        assert int(a.attrs["n_values"]) == 2 and set(a["value"][()].tolist()) == {0, 1}
+        frac = c["fraction"][()]
+        n = int(c.attrs["n_attractors"])
+        assert frac.shape[0] == 2 and np.all(frac[:, :n].sum(axis=1) <= 1.0 + 1e-12)
+        # no value has two entries with the same number: labels are one entry per attractor
+        lab = f["fractions"]["attractor"][()]
+        assert lab.min() >= -2 and lab.max() < n
+
+
+@pytest.mark.parametrize("run", [["--jobs", "2"], ["--jobs", "2", "--backend", "threads"]])
+def test_jobs_and_threads_give_the_same_file(run, reference, tmp_path, monkeypatch):
+    assert cli_inproc([*MAPPED, *run, "--out", "b.h5"], tmp_path, monkeypatch) == 0
+    assert_same_mapped(reference / "ref.h5", tmp_path / "b.h5")
+
+
+def test_shards_merged_equal_the_whole(reference, tmp_path, monkeypatch):
+    for i in (0, 1):
+        assert cli_inproc([*MAPPED, "--jobs", "1", "--shard", f"{i}/2", "--out", "s.h5"],
+                          tmp_path, monkeypatch) == 0
+    assert cli_inproc(["merge", "s.shard-0-of-2.h5", "s.shard-1-of-2.h5", "--out", "m.h5"],
+                      tmp_path, monkeypatch) == 0
+    assert_same_mapped(reference / "ref.h5", tmp_path / "m.h5")
+
+
+def test_a_shard_with_another_atlas_is_refused(reference, tmp_path, monkeypatch, capsys):
+    for i in (0, 1):
+        assert cli_inproc([*MAPPED, "--jobs", "1", "--shard", f"{i}/2", "--out", "s.h5"],
+                          tmp_path, monkeypatch) == 0
+    with h5py.File(tmp_path / "s.shard-1-of-2.h5", "r+") as f:
+        keys = f["atlas"]["cell_key"][()]
+        f["atlas"]["cell_key"][...] = keys + 1
+    assert cli_inproc(["merge", "s.shard-0-of-2.h5", "s.shard-1-of-2.h5", "--out", "m.h5"],
+                      tmp_path, monkeypatch) == 2
+    assert "another atlas" in capsys.readouterr().err
+    assert not (tmp_path / "m.h5").exists()
+
+
+def test_resume_after_a_partial_run_reads_the_atlas_and_equals_the_whole(reference, tmp_path,
+                                                                         monkeypatch):
+    from drillsweep import mapper
+    from drillsweep.store import SweepFile
+
+    real, written = SweepFile.write_point, []
+
+    def write_then_stop(self, line, k, rec):
+        if len(written) == 5:
+            raise KeyboardInterrupt
+        real(self, line, k, rec)
+        written.append(k)
+
+    monkeypatch.setattr(SweepFile, "write_point", write_then_stop)
+    assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "r.h5"], tmp_path, monkeypatch) == 130
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        assert f["basins"]["done"][()].sum() == 5 and int(f["atlas"].attrs["complete"]) == 1
+    monkeypatch.setattr(SweepFile, "write_point", real)
+
+    def no_learning(*a, **k):
+        raise AssertionError("the atlas is in the file: a resume must not learn it again")
+    monkeypatch.setattr(mapper, "learn", no_learning)
+    assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "r.h5", "--resume"], tmp_path,
+                      monkeypatch) == 0
+    assert_same_mapped(reference / "ref.h5", tmp_path / "r.h5")
+
+
+def test_an_unfinished_atlas_is_learnt_again(reference, tmp_path, monkeypatch):
+    assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "u.h5"], tmp_path, monkeypatch) == 0
+    with h5py.File(tmp_path / "u.h5", "r+") as f:          # as if killed while writing it
+        del f["atlas"].attrs["complete"]
+        f["atlas"]["cell_key"][...] = 0
+        f["basins"]["done"][...] = 0
+    assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "u.h5", "--resume"], tmp_path,
+                      monkeypatch) == 0
+    assert_same_mapped(reference / "ref.h5", tmp_path / "u.h5")
+
+
+BAD = [
+    (["--cell", "0"], "--cell"), (["--cell", "-1"], "--cell"), (["--cell", "nan"], "--cell"),
+    (["--t-max", "20"], "--t-max 20 s must be at least one piece"), (["--piece", "0"], "--piece"),
+    (["--learn", "0"], "--learn"), (["--hits", "0"], "--hits"),
+    (["--recurrences", "-2"], "--recurrences"), (["--horizon", "decide"], "--horizon decide"),
+]
+
+
+@pytest.mark.parametrize("change, message", BAD)
+def test_bad_mapper_input_is_one_line_and_exit_2(change, message, tmp_path, monkeypatch, capsys):
+    argv = list(MAPPED)
+    for flag, value in zip(change[::2], change[1::2]):
+        if flag in argv:
+            argv[argv.index(flag) + 1] = value
+        else:
+            argv += [flag, value]
+    assert cli_inproc([*argv, "--out", "bad.h5"], tmp_path, monkeypatch) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_mapper_setting_without_mapper_is_refused(tmp_path, monkeypatch, capsys):
+    argv = [a for a in MAPPED if a != "--mapper"]
+    assert cli_inproc([*argv, "--out", "bad.h5"], tmp_path, monkeypatch) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "give --mapper too" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_dask_gives_the_same_file(reference, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        proc = cli([*MAPPED, "--backend", "dask", "--scheduler", cluster.scheduler_address,
+                    "--out", "dask.h5"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert_same_mapped(reference / "ref.h5", tmp_path / "dask.h5")
