@@ -229,9 +229,12 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
     if "mapped" in g:                  # mapped against an atlas (drillsweep.mapper)
         from .mapper import catalogue_entries, mapped_catalogue
 
-        labels, glob, frac = mapped_catalogue(f, r)
+        labels, glob, frac, assigns = mapped_catalogue(f, r)
         cat = Catalogue(labels, [e.representative for e in glob])
         found = catalogue_entries(glob, labels, ENTRY_SECTIONS)
+        from .transients import analyse as transients_analyse
+
+        transients_analyse(f, assigns, frac)
     elif kind == "basins":
         cat, frac = basins(r)
         found = entries(r, cat)
@@ -241,8 +244,16 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
     write_catalogue(f, kind, cat.labels, found, frac)
     if kind == "basins":
         write_basin_entropy(f, map_entropy(g["attractor"][()]).as_dict())
-    for key, value in attributes().items():
-        f.attrs[key] = value
+    if "mapped" in g:
+        from .mapper import MATCH_CELLS
+
+        for key in attributes():           # a re-analysis of a file catalogued the old way
+            if key in f.attrs:
+                del f.attrs[key]
+        f.attrs["match_cells"] = MATCH_CELLS
+    else:
+        for key, value in attributes().items():
+            f.attrs[key] = value
     return cat, frac
 
 

@@ -88,6 +88,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
 def add_mapper_options(p: argparse.ArgumentParser) -> None:
     """--mapper and its settings (drillsweep.mapper; defaults there)."""
     from . import mapper as M
+    from . import transients as T
 
     g = p.add_argument_group("attractor mapper (docs/MODEL.md, 'Mapping attractors')")
     g.add_argument("--mapper", action="store_true",
@@ -107,9 +108,16 @@ def add_mapper_options(p: argparse.ArgumentParser) -> None:
                    help=f"pieces a start is run in [s] ({M.PIECE:g})")
     g.add_argument("--t-max", dest="t_max", type=float, default=None, metavar="S",
                    help=f"maximum span of a start [s] ({M.T_MAX:g})")
+    g.add_argument("--escape-members", type=int, default=None, metavar="N",
+                   help=f"escape members per chaotic attractor of the atlas ({T.MEMBERS})")
+    g.add_argument("--escape-t-max", type=float, default=None, metavar="S",
+                   help=f"maximum span of an escape member [s] ({T.T_MAX:g})")
+    g.add_argument("--no-escape", action="store_true",
+                   help="do not measure whether the chaotic attractors are transients")
 
 
 _MAPPER_FIELDS = ("cell", "learn", "hits", "recurrences", "locate", "piece", "t_max")
+_ESCAPE_FIELDS = {"escape_members": "members", "escape_t_max": "t_max"}
 
 
 def mapper_settings(args: argparse.Namespace):
@@ -118,13 +126,28 @@ def mapper_settings(args: argparse.Namespace):
     from .errors import InputError
     from .mapper import MapperSettings
 
-    given = {k: getattr(args, k) for k in _MAPPER_FIELDS if getattr(args, k, None) is not None}
+    given = {k: getattr(args, k) for k in (*_MAPPER_FIELDS, *_ESCAPE_FIELDS)
+             if getattr(args, k, None) is not None}
+    if getattr(args, "no_escape", False):
+        given["no_escape"] = True
     if not getattr(args, "mapper", False):
         if given:
             name = next(iter(given)).replace("_", "-")
             raise InputError(f"--{name} is a mapper setting: give --mapper too")
         return None
-    return MapperSettings(**given)
+    if args.no_escape and any(k in given for k in _ESCAPE_FIELDS):
+        raise InputError("--no-escape and an --escape-* setting contradict each other")
+    return MapperSettings(**{k: given[k] for k in _MAPPER_FIELDS if k in given})
+
+
+def escape_settings(args: argparse.Namespace):
+    """The EscapeSettings of a mapped grid (None with --no-escape or without --mapper)."""
+    from .transients import EscapeSettings
+
+    if not getattr(args, "mapper", False) or args.no_escape:
+        return None
+    return EscapeSettings(**{v: getattr(args, k) for k, v in _ESCAPE_FIELDS.items()
+                             if getattr(args, k) is not None})
 
 
 # --- resolving ------------------------------------------------------------------------------------
@@ -153,7 +176,7 @@ def resolve_grid(args: argparse.Namespace, kind: str):
         axes = [parse_axis(a, "state") for a in args.axes]
         base, settings = _base(args, args.ldp)
         return build_basins(base, settings, axes, args.ic_state or (0.0,) * 4, args.scenario,
-                            mapper_settings(args))
+                            mapper_settings(args), escape_settings(args))
     text = (f"l_dp={args.ldp_range}" if args.ldp_range else
             f"rpm={args.rpm_range}" if args.rpm_range else args.axis)
     axis = parse_axis(text, "param")
@@ -162,7 +185,7 @@ def resolve_grid(args: argparse.Namespace, kind: str):
     refuse_given_twice(args, {axis.target: swept})
     base, settings = _base(args)
     return build_fractions(base, settings, axis, args.samples, args.seed, args.scenario,
-                           mapper_settings(args))
+                           mapper_settings(args), escape_settings(args))
 
 
 def default_out(spec) -> str:
@@ -286,5 +309,8 @@ def _report(path: str) -> None:
                   f"x [{1e3 * g['x_min'][e]:.4g}, {1e3 * g['x_max'][e]:.4g}] mm, "
                   f"{what} {share[e]:.3f}", file=sys.stderr)
     print(f"{n} attractor(s) in {Path(path).name}", file=sys.stderr)
+    s = summarize(path)
     if basins:
-        print(entropy_line(summarize(path)), file=sys.stderr)
+        print(entropy_line(s), file=sys.stderr)
+    for line in s.get("transients", []):
+        print(line, file=sys.stderr)

@@ -308,6 +308,8 @@ def cmd_info(args: argparse.Namespace) -> int:
         print(f"  attractors: {s['attractors']} (points reaching each: "
               + ", ".join(str(n) for n in s["points_per_attractor"]) + ")")
         print(f"  {entropy_line(s)}")
+        for line in s.get("transients", []):
+            print(f"  {line}")
     if "escape" in s:
         from .escape import escape_line
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from .errors import InputError
 from .mapper import MapperSettings, MapRun, check_mapper
+from .transients import EscapeSettings, check_escape
 from .params import Params, numeric_field_names
 from .simulate import Settings, check_state
 from .units import RAD_S_PER_RPM, lbf, parse_force, parse_number
@@ -191,7 +192,9 @@ class GridSpec:
     draws: tuple[tuple[float, float, float, float], ...] = ()  # ... and the draws in [0, 1)^4
     version: str = field(default="")
     mapper: MapperSettings | None = None     # basins, fractions: map starts (drillsweep.mapper)
-    atlases: tuple = field(default=(), compare=False)   # the learnt atlas (not in the spec)
+    escape: EscapeSettings | None = None     # mapped: escape of chaotic atlas attractors
+    atlases: tuple = field(default=(), compare=False)   # the learnt atlas (not in the spec) ...
+    atlas_list: tuple = field(default=(), compare=False)  # ... and its attractors per value
 
     @property
     def point_runner(self) -> MapRun | None:
@@ -271,7 +274,9 @@ class GridSpec:
             "seed": self.seed, "draws": [list(d) for d in self.draws],
             "fraction_box": FRACTION_BOX if self.kind == FRACTIONS else None,
             "drillsweep_version": self.version,
-            **({"mapper": self.mapper.to_dict()} if self.mapper is not None else {}),
+            **({"mapper": self.mapper.to_dict(),
+                "escape": None if self.escape is None else self.escape.to_dict()}
+               if self.mapper is not None else {}),
         }
 
 
@@ -325,8 +330,14 @@ def _mapper(settings: Settings, mapper: MapperSettings | None) -> MapperSettings
     return check_mapper(mapper)
 
 
+def _escape(mapper: MapperSettings | None, escape: EscapeSettings | None
+            ) -> EscapeSettings | None:
+    return None if mapper is None else check_escape(escape, mapper.piece)
+
+
 def build_basins(base: Params, settings: Settings, axes: list[Axis], initial_state=(0.0,) * 4,
-                 scenario: str = "", mapper: MapperSettings | None = None) -> GridSpec:
+                 scenario: str = "", mapper: MapperSettings | None = None,
+                 escape: EscapeSettings | None = None) -> GridSpec:
     """A grid over two initial-state components at one parameter point."""
     from ._version import __version__
 
@@ -337,12 +348,14 @@ def build_basins(base: Params, settings: Settings, axes: list[Axis], initial_sta
             raise InputError(f"--ic-state {comp} = {state[c]:g} {STATE_UNITS[comp]} is out of "
                              f"bounds (|{comp}| <= {STATE_BOUNDS[comp]:g})")
     spec = GridSpec(BASINS, scenario, base, settings.resolved(base), state, (axes[0], axes[1]),
-                    version=__version__, mapper=_mapper(settings, mapper))
+                    version=__version__, mapper=_mapper(settings, mapper),
+                    escape=_escape(mapper, escape))
     return _validated(spec)
 
 
 def build_fractions(base: Params, settings: Settings, axis: Axis, samples: int, seed: int,
-                    scenario: str = "", mapper: MapperSettings | None = None) -> GridSpec:
+                    scenario: str = "", mapper: MapperSettings | None = None,
+                    escape: EscapeSettings | None = None) -> GridSpec:
     """``samples`` seeded random initial states at every value of one parameter axis."""
     from ._version import __version__
 
@@ -354,5 +367,6 @@ def build_fractions(base: Params, settings: Settings, axis: Axis, samples: int, 
     spec = GridSpec(FRACTIONS, scenario, base, settings.resolved(base), (0.0,) * 4,
                     (axis, sample_axis(samples)), seed=seed,
                     draws=tuple(tuple(float(v) for v in row) for row in draws),
-                    version=__version__, mapper=_mapper(settings, mapper))
+                    version=__version__, mapper=_mapper(settings, mapper),
+                    escape=_escape(mapper, escape))
     return _validated(spec)

@@ -129,9 +129,7 @@ def execute_sweep(spec, out: str, args: argparse.Namespace, create: Callable[[],
         writer.append_history(f"{now_utc()} {command_line()}")
         try:
             if getattr(spec, "mapper", None) is not None:
-                from .mapper import prepare
-
-                spec = prepare(spec, writer, backend, args.quiet)
+                spec = _mapped(spec, writer, backend, args)
             outcome = run_sweep(spec, writer, backend=backend, quiet=args.quiet,
                                 shard=args.shard_share, label=Path(out).name)
         except KeyboardInterrupt:
@@ -151,6 +149,19 @@ def execute_sweep(spec, out: str, args: argparse.Namespace, create: Callable[[],
     return EXIT_OK
 
 
+
+
+def _mapped(spec, writer, backend, args: argparse.Namespace):
+    """A mapped grid's stages before its points (drillsweep.mapper): the atlas, learnt or read
+    back, then the escape of its chaotic attractors (drillsweep.transients; shard 0 only under
+    --shard: a merge takes shard 0's file first)."""
+    from . import transients
+    from .mapper import with_atlas
+
+    spec = with_atlas(spec, writer, backend, args.quiet)
+    if spec.escape is not None and (args.shard_share is None or args.shard_share[0] == 0):
+        transients.run(spec, writer, backend, args.quiet)
+    return spec
 
 
 def file_attributes(spec, sweep: str, title: str, shard: tuple[int, int] | None = None

@@ -40,7 +40,7 @@ from the end of its locate passages for :data:`drillsweep.decide.FINAL_WINDOW` s
 tangent (class with the exponent, flags, extrema and last passages: over the attractor, not over
 a start's transient).
 Along a parameter (``fractions``), attractors of neighbouring values are matched by the
-Hausdorff distance between their cell sets (:func:`hausdorff`).
+modified Hausdorff distance between their cells (:func:`set_distance`), closest first.
 """
 
 from __future__ import annotations
@@ -141,13 +141,17 @@ def key_cells(keys: np.ndarray) -> np.ndarray:
     return np.column_stack([keys // (_SPAN * _SPAN), (keys // _SPAN) % _SPAN, keys % _SPAN]) - _OFF
 
 
-def hausdorff(a: np.ndarray, b: np.ndarray) -> float:
-    """Hausdorff distance between two cell-key sets, in cells (L-infinity between indices)."""
-    ca, cb = key_cells(a), key_cells(b)
-    if not len(ca) or not len(cb):
+def set_distance(a: np.ndarray, b: np.ndarray, widths: np.ndarray) -> float:
+    """The modified Hausdorff distance (Dubuisson & Jain 1994) between two point clouds (n, 3)
+    in cells of ``widths``: the larger of the two mean distances from a point of one to the
+    nearest of the other (L-infinity). Unlike the Hausdorff distance (the larger maximum) it
+    does not hinge on the one cell a short locate window visited and the other's did not:
+    measured along 2650-2750 m, the large attractor at neighbouring lengths is 0.7-0.9 cells
+    from itself and 5-5.5 cells from the small state (Hausdorff 2-4 and 11)."""
+    if not len(a) or not len(b):
         return math.inf
-    d = np.max(np.abs(ca[:, None, :] - cb[None, :, :]), axis=2)
-    return float(max(d.min(axis=1).max(), d.min(axis=0).max()))
+    d = np.max(np.abs(a[:, None, :] - b[None, :, :]) / widths, axis=2)
+    return float(max(d.min(axis=1).mean(), d.min(axis=0).mean()))
 
 
 def share(a: np.ndarray, b: np.ndarray) -> float:
@@ -383,10 +387,17 @@ def attach(spec, atlases: list[list[Attractor]]):
     values = ([None] if spec.along is None
               else [float(v) for v in spec.axes[0].values])
     table = tuple((v, *atlas_table(a)) for v, a in zip(values, atlases))
-    return replace(spec, atlases=table)
+    return replace(spec, atlases=table, atlas_list=tuple(tuple(a) for a in atlases))
 
 
-def prepare(spec, writer, backend, quiet: bool = False):
+def json_settings(f) -> dict:
+    """The mapper settings a file's atlas was learnt with."""
+    import json
+
+    return json.loads(str(f["atlas"].attrs["mapper_json"]))
+
+
+def with_atlas(spec, writer, backend, quiet: bool = False):
     """The spec ready to map its points: the atlas read from the file (a resume, a shard) or
     learnt now and written into it first (store.atlas)."""
     import sys
@@ -413,9 +424,9 @@ def prepare(spec, writer, backend, quiet: bool = False):
 
 # --- the catalogue of a mapped grid ---------------------------------------------------------------
 
-#: Along a parameter, attractors of neighbouring values are the same one when their Hausdorff
-#: distance is at most this many cells (of the later value).
-MATCH_CELLS = 3.0
+#: Along a parameter, attractors of neighbouring values are the same one when their modified
+#: Hausdorff distance (:func:`set_distance`) is at most this many cells (of the later value).
+MATCH_CELLS = 2.0
 #: A new attractor joins an atlas one when this share of its passages lie in its cells.
 JOIN_SHARE = 0.5
 
@@ -480,18 +491,16 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
 
 
 def entry_distance(a: _Entry, b: _Entry, widths: np.ndarray) -> float:
-    """Hausdorff distance between two entries' clouds in cells of ``widths`` (L-infinity);
-    stuck entries are at 0 from each other and infinitely far from the others."""
+    """:func:`set_distance` between two entries' clouds; stuck entries are at 0 from each
+    other and infinitely far from the others."""
     if a.stuck or b.stuck:
         return 0.0 if a.stuck and b.stuck else math.inf
-    if not len(a.cloud) or not len(b.cloud):
-        return math.inf
-    d = np.max(np.abs(a.cloud[:, None, :] - b.cloud[None, :, :]) / widths, axis=2)
-    return float(max(d.min(axis=1).max(), d.min(axis=0).max()))
+    return set_distance(a.cloud, b.cloud, widths)
 
 
-def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray]:
-    """Labels (per point), entries and fractions of a mapped basins or fractions file: per
+def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[dict]]:
+    """Labels (per point), entries, fractions and, per value, the catalogue number of each of
+    its local entries (its atlas attractors first) of a mapped basins or fractions file: per
     value its entries (:func:`_row_entries`); along a parameter, matched to the latest
     occurrence of every attractor numbered so far by :func:`entry_distance`, closest first,
     each at most once, within :data:`MATCH_CELLS`."""
@@ -505,7 +514,7 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray]:
     labels = np.full(n0 * n1, -1, dtype=np.int64)
     glob: list[_Entry] = []
     latest: dict[int, _Entry] = {}
-    fractions = []
+    fractions, assigns = [], []
     for i in range(rows):
         pts = np.arange(i * per_row, (i + 1) * per_row)
         widths = f["atlas"]["widths"][i]
@@ -525,12 +534,13 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray]:
         lab = np.array([assign[v] if v >= 0 else v for v in local], dtype=np.int64)
         labels[pts] = lab
         fractions.append(lab)
+        assigns.append(assign)
     frac = np.zeros((rows, len(glob)))
     for i, lab in enumerate(fractions):
         good = lab[lab != -1]
         if good.size:
             frac[i] = np.bincount(good[good >= 0], minlength=len(glob)) / good.size
-    return labels, glob, (frac[0] if kind == "basins" else frac)
+    return labels, glob, (frac[0] if kind == "basins" else frac), assigns
 
 
 def _record(r, k: int) -> dict:

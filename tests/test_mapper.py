@@ -16,10 +16,11 @@ from drillsweep import mapper as M
 
 MAPPED = ["basins", "--wob", "5000", "--set", "l_dp=2690", "--axis", "x=-0.01:0.0125:0.0075",
           "--axis", "x_dot=-0.012:0.0105:0.0075", "--mapper", "--learn", "4",
-          "--recurrences", "40", "--locate", "80", "--hits", "10", "--t-max", "800", "--quiet"]
+          "--recurrences", "40", "--locate", "80", "--hits", "10", "--t-max", "800",
+          "--escape-members", "6", "--escape-t-max", "2000", "--quiet"]
 FRACTIONS = ["fractions", "--wob", "5000", "--ldp", "2650:2750:100", "--samples", "6",
              "--seed", "3", "--mapper", "--learn", "3", "--recurrences", "40", "--locate", "80",
-             "--hits", "10", "--t-max", "800", "--quiet"]
+             "--hits", "10", "--t-max", "800", "--no-escape", "--quiet"]
 
 
 # --- the tracker on hand-made passages ------------------------------------------------------------
@@ -58,8 +59,10 @@ def test_cell_keys_round_trip_and_distances():
     cells = M.key_cells(M.cell_keys(pts, w))
     assert cells.tolist() == [[10, -3, 3], [-3, 0, 0]]
     a, b = M.cell_keys(pts[:1], w), M.cell_keys(pts, w)
-    assert M.hausdorff(a, a) == 0.0 and M.hausdorff(a, b) == 13.0
     assert M.share(np.sort(a), np.sort(b)) == 1.0
+    ca, cb = ((M.key_cells(k) + 0.5) * w for k in (a, b))
+    # one cloud is half of the other: 0 from it, and the other's far point (13 cells) counts half
+    assert M.set_distance(ca, ca, w) == 0.0 and M.set_distance(ca, cb, w) == 6.5
 
 
 def test_an_attractor_found_twice_is_merged_and_a_disjoint_one_kept():
@@ -71,6 +74,16 @@ def test_an_attractor_found_twice_is_merged_and_a_disjoint_one_kept():
     assert [a.learned_from for a in atlas] == [0, 5]
     keys, ids = M.atlas_table(atlas)
     assert keys.tolist() == [1, 2, 3, 4, 5, 6, 50, 51] and ids.tolist() == [0] * 6 + [1] * 2
+
+
+def test_asymptotic_fractions_follow_the_escapes():
+    from drillsweep.transients import asymptotic
+
+    # entry 1 is a transient that leaves 3 : 1 to entries 0 and 2; entry 2 one that leaves to 0
+    f = asymptotic(np.array([0.2, 0.6, 0.2]), {1: {0: 0.75, 2: 0.25}, 2: {0: 1.0}})
+    assert np.allclose(f, [1.0, 0.0, 0.0])
+    assert np.allclose(asymptotic(np.array([0.3, 0.7]), {}), [0.3, 0.7])
+    assert np.allclose(asymptotic(np.array([0.5, 0.5]), {1: {0: 1.0}}), [1.0, 0.0])
 
 
 def test_learn_points_spread_over_the_grid():
@@ -95,7 +108,7 @@ def reference(tmp_path_factory):
 def assert_same_mapped(a, b) -> None:
     assert_same_results(a, b)
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
-        for g in ("atlas", "catalogue"):
+        for g in ("atlas", "catalogue", "transients"):
             assert set(fa[g]) == set(fb[g])
             for name in fa[g]:
                 x, y = fa[g][name][()], fb[g][name][()]
@@ -140,6 +153,37 @@ def test_the_catalogue_holds_the_atlas_attractors_with_their_own_windows(referen
         assert abs(c["fraction"][:n].sum() - 1.0) < 1e-12
         # the two attractors are told apart: the large one reaches x > 12 mm, the small one not
         assert sorted(c["x_max"][:n] > 0.012) == [False, True]
+
+
+def test_the_chaotic_attractor_gets_its_escape_ensemble_and_asymptotic_fractions(reference):
+    from drillsweep.classify import CLASSES
+    from drillsweep.escape import piece_ends, statistics
+
+    with h5py.File(reference / "ref.h5", "r") as f:
+        t, c, a = f["transients"], f["catalogue"], f["atlas"]
+        chaotic = np.flatnonzero(a["attractor_class"][()] == CLASSES.index("chaotic"))
+        assert t["attractor"][()].tolist() == chaotic.tolist() and t["member_done"][()].all()
+        esc, times = t["escaped"][()], t["escape_time"][()]
+        stats = statistics(esc[0], times[0], 2000.0, piece_ends(50.0, 2000.0))
+        assert t["kappa"][0] == stats.kappa and t["transient"][0] == int(stats.transient)
+        # members that left reached the other attractor; the censored ones ran the span
+        assert np.all(t["destination"][()][esc == 1] != t["attractor"][0])
+        assert np.all(times[esc == 0] == 2000.0)
+        frac, asym = c["fraction"][()][:2], t["fraction_asymptotic"][()]
+        e = int(t["entry"][0])
+        if stats.transient:            # its share went to the large attractor
+            assert asym[e] == 0.0 and np.isclose(asym.sum(), frac.sum())
+        else:
+            assert np.array_equal(asym, frac[:asym.size])
+
+
+def test_info_gives_the_transient_and_the_asymptotic_fractions(reference, capsys):
+    from drillsweep.cli import main
+
+    assert main(["info", str(reference / "ref.h5")]) == 0
+    out = capsys.readouterr().out
+    assert "asymptotic fractions: A0 " in out and "(first settling " in out
+    assert ": chaotic transient, lifetime " in out or ": chaotic attractor over 2000 s" in out
 
 
 def test_fractions_learn_an_atlas_per_value_and_match_along_it(reference):
@@ -258,3 +302,25 @@ def test_dask_gives_the_same_file(reference, tmp_path):
                     "--out", "dask.h5"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert_same_mapped(reference / "ref.h5", tmp_path / "dask.h5")
+
+
+def test_escape_members_killed_midway_are_resumed_to_the_same_file(reference, tmp_path,
+                                                                    monkeypatch):
+    from drillsweep.store import transients as store_transients
+
+    real, written = store_transients.write_member, []
+
+    def write_then_stop(f, r, k, *outcome):
+        if len(written) == 2:
+            raise KeyboardInterrupt
+        real(f, r, k, *outcome)
+        written.append(k)
+
+    monkeypatch.setattr(store_transients, "write_member", write_then_stop)
+    assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "e.h5"], tmp_path, monkeypatch) == 130
+    with h5py.File(tmp_path / "e.h5", "r") as f:
+        assert f["transients"]["member_done"][()].sum() == 2 and f["basins"]["done"][()].sum() == 0
+    monkeypatch.setattr(store_transients, "write_member", real)
+    assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "e.h5", "--resume"], tmp_path,
+                      monkeypatch) == 0
+    assert_same_mapped(reference / "ref.h5", tmp_path / "e.h5")

@@ -416,3 +416,34 @@ def test_a_killed_escape_run_resumes_to_the_uninterrupted_file_and_statistics(tm
         for var in ("survival", "at_risk", "escapes"):
             assert np.array_equal(fa["survival"][var][()], fb["survival"][var][()],
                                   equal_nan=True), var
+
+
+MAPPED = ["basins", "--set", "l_dp=2690", "--wob", "5000", "--axis", "x=-0.01:0.0125:0.0025",
+          "--axis", "x_dot=-0.012:0.0105:0.0025", "--mapper", "--learn", "4",
+          "--recurrences", "40", "--locate", "80", "--hits", "10", "--t-max", "800",
+          "--escape-members", "4", "--escape-t-max", "1000", "--max-step", "2e-3", "--quiet",
+          "--jobs", "2"]
+
+
+def test_a_killed_mapped_basins_run_resumes_to_the_uninterrupted_file(tmp_path):
+    """SIGKILL to a mapped basins run midway (its atlas and escape members written, some
+    points done) leaves a readable file; --resume reads the atlas, maps the rest and writes
+    the catalogue and the asymptotic fractions, equal to an uninterrupted run's."""
+    ref = cli([*MAPPED, "--out", "ref.h5"], cwd=tmp_path)
+    assert ref.returncode == 0, ref.stderr
+    out = tmp_path / "m.h5"
+    seen, code, _ = kill_midway(MAPPED, out, tmp_path, n_points=100)
+    assert code == -signal.SIGKILL
+    done = assert_consistent_partial(out)
+    assert seen <= done < 100
+    proc = cli([*MAPPED, "--out", out, "--resume"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "learning the atlas" not in proc.stderr
+    assert computed(proc.stderr) == 100 - done
+    assert_same_results(tmp_path / "ref.h5", out)
+    with h5py.File(tmp_path / "ref.h5", "r") as fa, h5py.File(out, "r") as fb:
+        for g in ("atlas", "transients", "catalogue"):
+            for var in fa[g]:
+                x, y = fa[g][var][()], fb[g][var][()]
+                assert (x.tolist() == y.tolist() if x.dtype == object
+                        else x.tobytes() == y.tobytes()), (g, var)

@@ -234,6 +234,14 @@ def plot_fractions(ax, grid: GridData) -> dict:
             band.set_gid(f"fraction_A{e}")
     else:
         out["bands"] = []
+    out["asymptotic"] = []
+    if grid.transients is not None and n:     # where the starts end once transients are left
+        asym = np.asarray(grid.transients["fraction_asymptotic"], dtype=float).reshape(x.size, -1)
+        tops = np.cumsum(asym[order][:, :n], axis=1)
+        for e in range(n - 1):
+            (line,) = ax.plot(x[order], tops[:, e], color="black", linestyle="--",
+                              linewidth=1.0, gid=f"asymptotic_A{e}")
+            out["asymptotic"].append(line)
     good = grid.ok.any(axis=1)
     edges = _edges(x)
     for i in np.flatnonzero(~good):
@@ -247,6 +255,11 @@ def plot_fractions(ax, grid: GridData) -> dict:
     ax.set_ylabel("fraction of the random starts")
     out["handles"] = [Patch(facecolor=colors[e], edgecolor="none", label=cat.label(e))
                       for e in range(n)]
+    if out["asymptotic"]:
+        from matplotlib.lines import Line2D
+
+        out["handles"].append(Line2D([], [], color="black", linestyle="--", linewidth=1.0,
+                                     label="asymptotic (transients left)"))
     if out["no_result"]:
         out["handles"].append(Patch(facecolor=NO_RESULT_STYLE["failed"]["facecolor"],
                                     edgecolor=NO_RESULT_STYLE["failed"]["edgecolor"],

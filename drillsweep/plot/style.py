@@ -124,6 +124,16 @@ def _window_text(attrs: Mapping[str, object]) -> str:
             f"(analysis window [{tr:g}, {float(t_end):g}] s)")
 
 
+def _mapped_text(grid: GridData) -> str:
+    """How a mapped grid's starts were run: the mapper's settings and the time they took."""
+    m = grid.mapper
+    t = np.asarray(grid.var("t_simulated"), dtype=float)[grid.ok]
+    took = (f"; median {np.median(t):.4g} s, total {t.sum():.4g} s simulated" if t.size else "")
+    return (f"mapped: cells {m['cell']:g} x section scales, {m['hits']} hits, "
+            f"{m['recurrences']} recurrences + {m['locate']} locate passages, pieces "
+            f"{m['piece']:g} s up to {m['t_max']:g} s{took}")
+
+
 def _decided_text(grid: GridData) -> str:
     """The horizon of a decided grid: its pieces, maximum span and how its points were decided
     (a fixed window's "[transient, t_end]" would misstate where each point was observed)."""
@@ -170,16 +180,27 @@ def grid_footer(grid: GridData) -> list[str]:
         counts += f", {int(grid.failed.sum())} failed"
     if grid.not_done.any():
         counts += f", {int(grid.not_done.sum())} not computed"
-    window = _decided_text(grid) if grid.decision_names else _window_text(a)
+    window = (_mapped_text(grid) if grid.mapper else
+              _decided_text(grid) if grid.decision_names else _window_text(a))
     parts = [_short(grid.path), f"{grid.sweep} grid {n0} x {n1} ({grid.axes[0].name} x "
              f"{grid.axes[1].name})", f"materials {a.get('materials', '?')}", window,
              _tolerance_text(a), counts]
-    if grid.analysed:
+    if grid.analysed and grid.mapper:
+        parts.append(f"{grid.catalogue.n_attractors} attractor(s) catalogued"
+                     + (f", matched along {grid.axes[0].name} within "
+                        f"{float(a.get('match_cells', math.nan)):g} cells (modified Hausdorff)"
+                        if grid.sweep == "fractions" else ""))
+    elif grid.analysed:
         parts.append(f"{grid.catalogue.n_attractors} attractor(s) catalogued, matching "
                      f"tolerance {float(a.get('match_tolerance', math.nan)):g} (periodic), "
                      f"{float(a.get('match_tolerance_loose', math.nan)):g} (others)")
+    if grid.analysed:
         if grid.catalogue.entropy is not None:          # basins files since it is stored
             parts.append("basin entropy " + grid.catalogue.entropy.text())
+        if grid.transients is not None:                 # mapped grids (drillsweep.transients)
+            from ..store.transients import transient_lines
+
+            parts += transient_lines(grid.transients, grid.catalogue.fraction)
     return parts
 
 

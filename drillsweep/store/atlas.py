@@ -7,7 +7,8 @@ Layout: one row per cell, sorted by (value, key): ``cell_value`` (index of the p
 attractor's number within its value). One row per attractor: ``value`` (its value's index),
 ``widths`` (n_values, 3) the cell widths in (x, x_dot, phi_dot); ``learned_from`` (flat index of the learn start that located it), ``n_cells``, and that start's
 located piece: ``attractor_class``, ``stick_slip``, ``bit_bounce``, ``period``, ``x_max``,
-``x_min``, ``phidot_max``, ``phidot_min``, ``section_points`` (its last lobe passages). The
+``x_min``, ``phidot_max``, ``phidot_min``, ``section_points`` (its last lobe passages), ``final_state`` and
+``phi_mr_end`` (where that window ended: a state on the attractor, drillsweep.transients). The
 attribute ``complete`` is set last: a group without it (a run killed while writing it) is
 learnt again.
 """
@@ -23,7 +24,7 @@ ATLAS = "atlas"
 #: Per-attractor fields kept from the learn start's record (name, dtype).
 ENTRY_FIELDS = (("attractor_class", "i1"), ("stick_slip", "i1"), ("bit_bounce", "i1"),
                 ("period", "i2"), ("x_max", "f8"), ("x_min", "f8"), ("phidot_max", "f8"),
-                ("phidot_min", "f8"))
+                ("phidot_min", "f8"), ("phi_mr_end", "f8"))
 ENTRY_SECTIONS = 32
 
 
@@ -52,6 +53,8 @@ def write_atlas(f: h5py.File, atlases, mapper: dict, learn_points: list[int],
         s = np.asarray(a.record["section_points"], dtype=np.float64)[-ENTRY_SECTIONS:]
         sec[r, :len(s)] = s
     g.create_dataset("section_points", data=sec)
+    g.create_dataset("final_state", data=np.array([a.record["final_state"] for _, a in entries],
+                                                  dtype=np.float64).reshape(-1, 4))
     w = g.create_dataset("widths", data=np.asarray(widths, dtype=np.float64).reshape(-1, 3))
     w.attrs["units"] = "m, m/s, rad/s"
     w.attrs["long_name"] = "cell widths in (x, x_dot, phi_dot) at each value"
@@ -80,6 +83,7 @@ def read_atlas(f: h5py.File) -> list[list[tuple[np.ndarray, dict, int]]]:
         e = len(out[i])
         rec = {name: v[r].item() for name, v in fields.items()}
         rec["section_points"] = sec[r]
+        rec["final_state"] = g["final_state"][r]
         keys = key[(value == i) & (att == e)]
         out[i].append((np.sort(keys), rec, int(g["learned_from"][r])))
     return out

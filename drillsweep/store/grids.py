@@ -152,6 +152,8 @@ class GridData(_PointVariables):
     catalogue: AttractorCatalogue | None = None
     class_names: tuple = CLASSES
     decision_names: tuple = ()      # a decided grid's (horizon "decide") reason per code
+    transients: dict | None = None  # a mapped grid's escape statistics (store.transients)
+    mapper: dict | None = None      # a mapped grid's mapper settings (drillsweep.mapper)
 
     @property
     def sweep(self) -> str:
@@ -272,4 +274,10 @@ def read_grid(path: str | os.PathLike) -> GridData:
                                      read_basin_entropy(c.attrs))
         gattrs = _attrs(g)
         decisions = _class_names(g["decision"]) if "decision" in g else ()
-    return GridData(str(path), attrs, group, gattrs, tuple(axes), data, cat, classes, decisions)
+        from .transients import read_transients
+
+        tr = read_transients(f)
+        mapper = (json.loads(str(_plain(f["atlas"].attrs["mapper_json"])))
+                  if "atlas" in f and "mapper_json" in f["atlas"].attrs else None)
+    return GridData(str(path), attrs, group, gattrs, tuple(axes), data, cat, classes, decisions,
+                    tr, mapper)

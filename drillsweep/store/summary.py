@@ -70,6 +70,11 @@ def summarize(path: str | os.PathLike) -> dict[str, object]:
             out["points_per_attractor"] = [int(v) for v in c["points"][:n]]
             entropy = read_basin_entropy(c.attrs)
             out["basin_entropy"] = None if entropy is None else entropy.as_dict()
+            from .transients import read_transients, transient_lines
+
+            tr = read_transients(f)
+            if tr is not None:
+                out["transients"] = transient_lines(tr, c["fraction"][()][..., :n])
         escape = escape_summary(f)             # an escape ensemble's statistics
         if escape is not None:
             out["escape"] = escape

@@ -1,0 +1,214 @@
+"""Attractor or chaotic transient, for every chaotic attractor of a mapped grid's atlas; and the
+asymptotic fractions.
+
+A mapped start is labelled with the first attractor of the atlas it settles on
+(:mod:`drillsweep.mapper`). A chaotic state may be a saddle that every start leaves after a
+random time (the small state at 2690 m lives about 3.8e3 s; docs/REPRODUCTION.md). So after the
+atlas is learnt, every atlas attractor whose learn window is ``chaotic`` gets an escape
+ensemble, as the ``escape`` command measures one (:mod:`drillsweep.escape`): ``members`` starts
+on the state where its learn window ended, member k (1-based) with x shifted by k ``spread``,
+each mapped against the *other* attractors of the atlas (:class:`drillsweep.mapper.MapRun`
+without its own cells and without recurrences): it has left when :data:`drillsweep.mapper.HITS`
+consecutive passages fall in another attractor's cells (that attractor is its destination) or a
+piece sticks throughout; it is censored at ``t_max``. The escape rate, its 95 % interval and the
+lifetime are :func:`drillsweep.escape.statistics` of those records; no escape over the span is a
+chaotic attractor (with the bound), an escape a chaotic transient.
+
+The **asymptotic fractions** follow: a transient's share of the starts goes to its members'
+destinations in the proportions they escaped to (and on, if a destination is itself a
+transient), so they say where the starts end once the transients are left; an attractor keeps
+its share. The fractions at the horizon-free first settling stay beside them.
+
+The members are points of a group ``transients`` of the grid file, written one by one as they
+finish (a killed run keeps them; ``--resume`` runs the rest), each a pure function of the spec
+and the atlas. Under ``--shard`` shard 0 runs them (the merge takes shard 0's file first).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .errors import InputError
+
+#: Members per chaotic atlas attractor, their span [s] and x shift [m] (as ``escape``'s).
+MEMBERS = 64
+T_MAX = 8000.0
+SPREAD = 1e-6
+GROUP = "transients"
+CHAOTIC = "chaotic"
+
+
+@dataclass(frozen=True)
+class EscapeSettings:
+    members: int = MEMBERS
+    t_max: float = T_MAX
+    spread: float = SPREAD
+
+    def to_dict(self) -> dict[str, object]:
+        return {"members": self.members, "t_max": self.t_max, "spread": self.spread}
+
+
+def check_escape(e: EscapeSettings | None, piece: float) -> EscapeSettings | None:
+    if e is None:
+        return None
+    if isinstance(e.members, bool) or not isinstance(e.members, int) or e.members < 1:
+        raise InputError(f"--escape-members must be at least 1, got {e.members!r} "
+                         "(--no-escape measures none)")
+    if not (math.isfinite(e.t_max) and e.t_max >= piece):
+        raise InputError(f"--escape-t-max {e.t_max:g} s must be at least one piece ({piece:g} s)")
+    return e
+
+
+def chaotic(spec) -> list[tuple[int, int]]:
+    """(value index, attractor) of every chaotic attractor of the spec's atlases."""
+    from .classify import CLASSES
+
+    code = CLASSES.index(CHAOTIC)
+    out = []
+    for i, atlas in enumerate(spec.atlas_list):
+        out += [(i, e) for e, a in enumerate(atlas) if int(a.record["attractor_class"]) == code]
+    return out
+
+
+def member_runner(spec, i: int, e: int):
+    """The MapRun of a member of attractor e at value i: the atlas without e's cells, no
+    recurrences, the escape span."""
+    from .mapper import MapRun, atlas_table
+
+    value, _, _ = spec.atlases[i]
+    keys, ids = atlas_table(spec.atlas_list[i])
+    keep = ids != e
+    m = replace(spec.mapper, t_max=spec.escape.t_max, recurrences=10**9)
+    return MapRun(m, spec.along, ((value, keys[keep], ids[keep]),))
+
+
+def _params(spec, i: int):
+    n0, n1 = spec.shape
+    return spec.point_params(spec.group, i * n1 if spec.along is not None else 0)
+
+
+def run(spec, writer, backend, quiet: bool = False) -> None:
+    """Run the members not yet done into the file's ``transients`` group (created here)."""
+    import sys
+
+    from .store.transients import create_transients, done_mask, write_member
+    from .sweep import _Interrupts
+
+    entries = chaotic(spec)
+    f = writer.f
+    if GROUP not in f:
+        create_transients(f, entries, [spec.atlas_list[i][e].learned_from for i, e in entries],
+                          spec.escape.to_dict())
+    done = done_mask(f)
+    wave = []
+    for r, (i, e) in enumerate(entries):
+        rec = spec.atlas_list[i][e].record
+        runner = member_runner(spec, i, e)
+        for k in range(spec.escape.members):
+            if done[r, k]:
+                continue
+            state = np.array(rec["final_state"], dtype=np.float64)
+            state[0] += (k + 1) * spec.escape.spread
+            wave.append(((r, k), (_params(spec, i), spec.settings, state,
+                                  float(rec["phi_mr_end"]), runner)))
+    if not wave:
+        return
+    if not quiet:
+        print(f"escape of {len(entries)} chaotic attractor(s): {len(wave)} member(s) to run",
+              file=sys.stderr)
+    with _Interrupts(), backend:
+        for (r, k), rec in backend.map(wave):
+            write_member(f, r, k, *outcome(rec))
+
+
+def outcome(rec: dict) -> tuple[int, float, int]:
+    """(escaped, escape or censoring time, destination) of a member's MapRun record: it left
+    when it was labelled with another attractor or stuck; otherwise it is censored where its
+    run ended (t_max, or a failed piece)."""
+    from .mapper import STUCK
+
+    m = int(rec["mapped"])
+    if m >= 0 or m == STUCK:
+        return 1, float(rec["mapped_at"]), m
+    return 0, float(rec["t_simulated"]), -1
+
+
+@dataclass(frozen=True)
+class Transient:
+    """What the members of one chaotic atlas attractor say."""
+
+    value: int
+    attractor: int                 # its number in its value's atlas
+    stats: object                  # drillsweep.escape.EscapeStats
+    destinations: dict             # atlas attractor (or mapper.STUCK) -> members that went there
+
+
+def measured(f) -> list[Transient]:
+    """The statistics of a file's ``transients`` group (its members all done)."""
+    from .escape import piece_ends, statistics
+    from .mapper import json_settings
+
+    g = f[GROUP]
+    m = json_settings(f)
+    t_max = float(g.attrs["t_max"])
+    ends = piece_ends(float(m["piece"]), t_max)
+    out = []
+    for r in range(g["value"].shape[0]):
+        dest = g["destination"][r]
+        escaped = g["escaped"][r]
+        stats = statistics(escaped, g["escape_time"][r], t_max, ends)
+        went = {int(d): int(np.count_nonzero(dest[escaped == 1] == d))
+                for d in np.unique(dest[escaped == 1])}
+        out.append(Transient(int(g["value"][r]), int(g["attractor"][r]), stats, went))
+    return out
+
+
+def asymptotic(fraction: np.ndarray, moves: dict[int, dict[int, float]]) -> np.ndarray:
+    """Fractions once transients are left: entry j's share moves to its destinations in the
+    proportions ``moves[j]`` (destination -> share of its escapes), repeatedly, until it rests on
+    entries without escapes (a cycle among transients keeps the share that is left after
+    len(fraction) rounds where it is)."""
+    f = np.asarray(fraction, dtype=np.float64).copy()
+    for _ in range(len(f) + 1):
+        moved = False
+        for j, dest in moves.items():
+            if f[j] > 0 and dest:
+                share, f[j] = f[j], 0.0
+                for d, p in dest.items():
+                    f[d] += share * p
+                moved = True
+        if not moved:
+            break
+    return f
+
+
+def analyse(f, assigns: list[dict], fraction: np.ndarray) -> list[dict] | None:
+    """Each measured attractor's statistics under its catalogue number, and the asymptotic
+    fractions (per value; the basins' single row), written into the ``transients`` group.
+    ``assigns``: per value, local entry -> catalogue number (mapper.mapped_catalogue). None
+    when the file has no members, or not all done (a shard)."""
+    from .mapper import STUCK
+    from .store.transients import done_mask, write_statistics
+
+    if GROUP not in f or not done_mask(f).all():
+        return None
+    frac = np.atleast_2d(np.asarray(fraction, dtype=np.float64))
+    rows, moves = [], [dict() for _ in range(frac.shape[0])]
+    for t in measured(f):
+        gid = assigns[t.value][t.attractor]
+        s = t.stats
+        rows.append({"entry": gid, "kappa": s.kappa, "kappa_lo": s.kappa_lo,
+                     "kappa_hi": s.kappa_hi, "lifetime": s.lifetime,
+                     "lifetime_lo": s.lifetime_lo, "lifetime_hi": s.lifetime_hi,
+                     "escapes": s.escaped, "transient": int(s.transient)})
+        went = {assigns[t.value][d]: n for d, n in t.destinations.items()
+                if d != STUCK and d in assigns[t.value]}
+        total = sum(went.values())
+        if s.transient and total:
+            moves[t.value][gid] = {d: n / total for d, n in went.items()}
+    asym = np.array([asymptotic(frac[i], moves[i]) for i in range(frac.shape[0])])
+    write_statistics(f, rows, asym[0] if np.ndim(fraction) == 1 else asym)
+    return rows
