@@ -349,8 +349,9 @@ def atlas_table(atlas: list[Attractor]) -> tuple[np.ndarray, np.ndarray]:
 
 def learn(spec, backend) -> list[list[Attractor]]:
     """Map the learn starts of ``spec`` (a basins or fractions GridSpec with a mapper) with an
-    empty atlas on ``backend`` and build one atlas per value of the parameter (one for basins).
-    A pure function of the spec: each start is, and the atlas is built in learn order."""
+    empty atlas on ``backend`` and build one atlas per value of the parameter (one for basins);
+    returns them and the seconds the learn starts simulated. A pure function of the spec: each
+    start is, and the atlas is built in learn order."""
     from .sweep import run_point
 
     n0, n1 = spec.shape
@@ -369,8 +370,9 @@ def learn(spec, backend) -> list[list[Attractor]]:
         with backend:
             for key, rec in backend.map(wave):
                 records[key] = rec
-    return [build_atlas([(k, records[(i, k)]) for (ii, k) in sorted(records) if ii == i])
-            for i in rows]
+    atlases = [build_atlas([(k, records[(i, k)]) for (ii, k) in sorted(records) if ii == i])
+               for i in rows]
+    return atlases, float(sum(rec["t_simulated"] for _, rec in sorted(records.items())))
 
 
 def read_atlases(f) -> list[list[Attractor]]:
@@ -415,10 +417,10 @@ def with_atlas(spec, writer, backend, quiet: bool = False):
         rows = f" at each of {n0} values" if spec.along is not None else ""
         print(f"learning the atlas from {len(pts)} starts{rows}", file=sys.stderr)
     with _Interrupts():
-        atlases = learn(spec, backend)
+        atlases, simulated = learn(spec, backend)
     widths = [cell_widths(spec.point_params(spec.group, i * per_row), spec.mapper.cell)
               for i in range(len(atlases))]
-    write_atlas(f, atlases, spec.mapper.to_dict(), pts, np.array(widths))
+    write_atlas(f, atlases, spec.mapper.to_dict(), pts, np.array(widths), simulated)
     return attach(spec, atlases)
 
 

@@ -124,16 +124,17 @@ def run(spec, writer, backend, quiet: bool = False) -> None:
             write_member(f, r, k, *outcome(rec))
 
 
-def outcome(rec: dict) -> tuple[int, float, int]:
-    """(escaped, escape or censoring time, destination) of a member's MapRun record: it left
+def outcome(rec: dict) -> tuple[int, float, int, float]:
+    """(escaped, escape or censoring time, destination, time integrated) of a member's MapRun
+    record: it left
     when it was labelled with another attractor or stuck; otherwise it is censored where its
     run ended (t_max, or a failed piece)."""
     from .mapper import STUCK
 
     m = int(rec["mapped"])
     if m >= 0 or m == STUCK:
-        return 1, float(rec["mapped_at"]), m
-    return 0, float(rec["t_simulated"]), -1
+        return 1, float(rec["mapped_at"]), m, float(rec["t_simulated"])
+    return 0, float(rec["t_simulated"]), -1, float(rec["t_simulated"])
 
 
 @dataclass(frozen=True)

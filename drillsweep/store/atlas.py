@@ -8,8 +8,8 @@ attractor's number within its value). One row per attractor: ``value`` (its valu
 ``widths`` (n_values, 3) the cell widths in (x, x_dot, phi_dot); ``learned_from`` (flat index of the learn start that located it), ``n_cells``, and that start's
 located piece: ``attractor_class``, ``stick_slip``, ``bit_bounce``, ``period``, ``x_max``,
 ``x_min``, ``phidot_max``, ``phidot_min``, ``section_points`` (its last lobe passages), ``final_state`` and
-``phi_mr_end`` (where that window ended: a state on the attractor, drillsweep.transients). The
-attribute ``complete`` is set last: a group without it (a run killed while writing it) is
+``phi_mr_end`` (where that window ended: a state on the attractor, drillsweep.transients). Attributes: ``learn_points``, ``mapper_json``,
+``learn_simulated`` [s] (the time the learn starts integrated in all); ``complete`` is set last: a group without it (a run killed while writing it) is
 learnt again.
 """
 
@@ -29,7 +29,7 @@ ENTRY_SECTIONS = 32
 
 
 def write_atlas(f: h5py.File, atlases, mapper: dict, learn_points: list[int],
-                widths: np.ndarray) -> None:
+                widths: np.ndarray, simulated: float) -> None:
     """Write the atlases (per value, a list of drillsweep.mapper.Attractor) into ``f``."""
     if ATLAS in f:
         del f[ATLAS]
@@ -61,6 +61,7 @@ def write_atlas(f: h5py.File, atlases, mapper: dict, learn_points: list[int],
     g.attrs["mapper_json"] = json.dumps(mapper, sort_keys=True)
     g.attrs["learn_points"] = json.dumps(learn_points)
     g.attrs["n_values"] = len(atlases)
+    g.attrs["learn_simulated"] = simulated
     f.flush()
     g.attrs["complete"] = 1
     f.flush()

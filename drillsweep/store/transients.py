@@ -5,7 +5,8 @@ one's statistics and the asymptotic fractions.
 Layout: per measured attractor r (rows) ``value``, ``attractor`` (its number in its value's
 atlas), ``learned_from``; per (r, member) ``member_done`` (not ``done``: the group is not a grid of points), ``escaped`` (1 left, 0 censored),
 ``escape_time`` [s] (the passage that labelled its destination, or where it was censored) and
-``destination`` (the atlas attractor it reached, -3 stuck, -1 none). Written at analysis:
+``destination`` (the atlas attractor it reached, -3 stuck, -1 none), ``member_simulated`` [s]
+(the time it integrated). Written at analysis:
 ``entry`` (the catalogue entry of each row), ``kappa``, ``kappa_lo``, ``kappa_hi`` [1/s],
 ``lifetime``, ``lifetime_lo``, ``lifetime_hi`` [s], ``escapes``, ``transient`` (1 a chaotic
 transient, 0 no escape over the span: an attractor at this span), and
@@ -22,7 +23,7 @@ import numpy as np
 
 GROUP = "transients"
 MEMBER_FIELDS = (("member_done", "i1", 0), ("escaped", "i1", -1), ("escape_time", "f8", np.nan),
-                 ("destination", "i2", -1))
+                 ("destination", "i2", -1), ("member_simulated", "f8", np.nan))
 STATS_FIELDS = (("entry", "i8"), ("kappa", "f8"), ("kappa_lo", "f8"), ("kappa_hi", "f8"),
                 ("lifetime", "f8"), ("lifetime_lo", "f8"), ("lifetime_hi", "f8"),
                 ("escapes", "i8"), ("transient", "i1"))
@@ -48,10 +49,11 @@ def done_mask(f: h5py.File) -> np.ndarray:
     return f[GROUP]["member_done"][()].astype(bool)
 
 
-def write_member(f: h5py.File, r: int, k: int, escaped: int, time: float, destination: int
-                 ) -> None:
-    """One member's outcome, its done flag last."""
+def write_member(f: h5py.File, r: int, k: int, escaped: int, time: float, destination: int,
+                 simulated: float) -> None:
+    """One member's outcome (and the time it integrated), its done flag last."""
     g = f[GROUP]
+    g["member_simulated"][r, k] = simulated
     g["escaped"][r, k] = escaped
     g["escape_time"][r, k] = time
     g["destination"][r, k] = destination
