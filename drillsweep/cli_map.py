@@ -109,9 +109,11 @@ def add_mapper_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--t-max", dest="t_max", type=float, default=None, metavar="S",
                    help=f"maximum span of a start [s] ({M.T_MAX:g})")
     g.add_argument("--escape-members", type=int, default=None, metavar="N",
-                   help=f"escape members per chaotic attractor of the atlas ({T.MEMBERS})")
+                   help=f"escape members per chaotic attractor of the atlas ({T.MEMBERS}; "
+                        f"fractions: {T.FRACTION_MEMBERS} at each value)")
     g.add_argument("--escape-t-max", type=float, default=None, metavar="S",
-                   help=f"maximum span of an escape member [s] ({T.T_MAX:g})")
+                   help=f"maximum span of an escape member [s] ({T.T_MAX:g}; fractions: "
+                        f"{T.FRACTION_T_MAX:g})")
     g.add_argument("--no-escape", action="store_true",
                    help="do not measure whether the chaotic attractors are transients")
 
@@ -140,14 +142,16 @@ def mapper_settings(args: argparse.Namespace):
     return MapperSettings(**{k: given[k] for k in _MAPPER_FIELDS if k in given})
 
 
-def escape_settings(args: argparse.Namespace):
+def escape_settings(args: argparse.Namespace, kind: str):
     """The EscapeSettings of a mapped grid (None with --no-escape or without --mapper)."""
-    from .transients import EscapeSettings
+    from . import transients as T
 
     if not getattr(args, "mapper", False) or args.no_escape:
         return None
-    return EscapeSettings(**{v: getattr(args, k) for k, v in _ESCAPE_FIELDS.items()
-                             if getattr(args, k) is not None})
+    defaults = ({"members": T.FRACTION_MEMBERS, "t_max": T.FRACTION_T_MAX}
+                if kind == "fractions" else {})
+    given = {v: getattr(args, k) for k, v in _ESCAPE_FIELDS.items() if getattr(args, k) is not None}
+    return T.EscapeSettings(**{**defaults, **given})
 
 
 # --- resolving ------------------------------------------------------------------------------------
@@ -176,7 +180,7 @@ def resolve_grid(args: argparse.Namespace, kind: str):
         axes = [parse_axis(a, "state") for a in args.axes]
         base, settings = _base(args, args.ldp)
         return build_basins(base, settings, axes, args.ic_state or (0.0,) * 4, args.scenario,
-                            mapper_settings(args), escape_settings(args))
+                            mapper_settings(args), escape_settings(args, kind))
     text = (f"l_dp={args.ldp_range}" if args.ldp_range else
             f"rpm={args.rpm_range}" if args.rpm_range else args.axis)
     axis = parse_axis(text, "param")
@@ -185,7 +189,7 @@ def resolve_grid(args: argparse.Namespace, kind: str):
     refuse_given_twice(args, {axis.target: swept})
     base, settings = _base(args)
     return build_fractions(base, settings, axis, args.samples, args.seed, args.scenario,
-                           mapper_settings(args), escape_settings(args))
+                           mapper_settings(args), escape_settings(args, kind))
 
 
 def default_out(spec) -> str:

@@ -33,10 +33,14 @@ import numpy as np
 
 from .errors import InputError
 
-#: Members per chaotic atlas attractor, their span [s] and x shift [m] (as ``escape``'s).
+#: Members per chaotic atlas attractor, their span [s] and x shift [m] (as ``escape``'s) ...
 MEMBERS = 64
 T_MAX = 8000.0
 SPREAD = 1e-6
+#: ... and along a parameter (``fractions``: one ensemble per chaotic attractor at every value;
+#: the bound with no escape is then kappa < 3 / (16 x 4000 s) = 4.7e-5 1/s).
+FRACTION_MEMBERS = 16
+FRACTION_T_MAX = 4000.0
 GROUP = "transients"
 CHAOTIC = "chaotic"
 
