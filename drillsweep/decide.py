@@ -67,6 +67,7 @@ from .periodic import (
     _shoot,
     minimal_period,
 )
+from .settings import FINAL_WINDOW as _FINAL_WINDOW
 from .settings import Settings
 from .simulate import Result, check_state, resolve, simulate
 
@@ -92,10 +93,11 @@ STEADY_TOL = 1e-6
 #: Lobe passages a piece needs before its convergence is judged.
 MIN_PASSAGES = 8
 #: [s] The last window of a point no piece decided, over which it is classified with the
-#: exponent (at least one piece, at most the maximum span): long enough that the exponent's
-#: standard error is a few 0.01 1/s and that it spans 1/sigma_min, so a torus can be told from a
-#: slow approach (classify's quasi-periodic rule); a 100 s piece can do neither.
-FINAL_WINDOW = 500.0
+#: exponent (at least one piece; the maximum span is at least this, settings.Settings): long
+#: enough that the exponent's standard error is a few 0.01 1/s and that it spans 1/sigma_min,
+#: so a torus can be told from a slow approach (classify's quasi-periodic rule); a 100 s piece
+#: can do neither.
+FINAL_WINDOW = _FINAL_WINDOW
 #: Lobe passages per second kept for the final window, per lobe rate n_b omega_mr / 2 pi (the bit
 #: turns faster than the table in slip phases).
 PASSAGE_MARGIN = 2.0

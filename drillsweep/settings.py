@@ -26,6 +26,9 @@ METHODS: dict[str, int] = {"rkf45": K.METHOD_RKF45, "rodas": K.METHOD_RODAS, "au
 TWO_PI = 2.0 * math.pi
 #: How long a point runs: the fixed span, or until its class is decided (drillsweep.decide).
 HORIZONS = ("fixed", "decide")
+#: [s] The last window of a decided point no piece decided, over which it is classified with
+#: the exponent (drillsweep.decide.FINAL_WINDOW): the shortest maximum span ``decide`` takes.
+FINAL_WINDOW = 500.0
 #: [s] The commands' maximum span with ``--horizon decide`` and no ``--t-end``: twice the paper's
 #: 1500 s (benchmarks/RESULTS.md, "Decided classes"); decided points stop long before it.
 DECIDE_SPAN = 3000.0
@@ -153,6 +156,10 @@ class Settings:
                 raise InputError("horizon 'decide' needs classify (the lobe passages it judges)")
             if self.settle:
                 raise InputError("horizon 'decide' and settle both stop a run early; give one")
+            if self.t_end < FINAL_WINDOW:
+                raise InputError(f"--horizon decide needs a maximum span t_end of at least "
+                                 f"{FINAL_WINDOW:g} s (the window an undecided point's exponent "
+                                 f"is measured over), got {self.t_end:g} s")
 
     def resolved(self, params: Params) -> Settings:
         """These settings with the stick threshold made explicit (10/eps when None)."""

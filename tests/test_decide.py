@@ -101,15 +101,15 @@ def test_the_decision_holds_at_a_tighter_tolerance(decided):
 
 
 def test_a_short_maximum_span_leaves_the_point_undecided():
-    r = decide.run("frequency-sweep", **POINT, **dict(DECIDE, t_end=300.0, transient=200.0))
+    r = decide.run("frequency-sweep", **POINT, **dict(DECIDE, t_end=600.0, transient=500.0))
     # the last 100 s window classifies it (here its transient reads chaotic: an escape
     # measurement, not the horizon, tells a chaotic transient from an attractor)
     assert not r.decision.early and r.decision.kind == r.attractor.kind
     assert r.decision.reason in ("chaotic", "quasi-periodic", "max-span")
-    assert r.decision.t_simulated == pytest.approx(300.0)
+    assert r.decision.t_simulated == pytest.approx(600.0)
     assert math.isfinite(r.lyapunov)          # the final window carries the tangent
-    # ... and is FINAL_WINDOW long, or the whole span when that is shorter
-    assert r.window_start == pytest.approx(300.0 - min(decide.FINAL_WINDOW, 300.0))
+    # ... and is FINAL_WINDOW long (a maximum span below it is refused)
+    assert r.window_start == pytest.approx(600.0 - decide.FINAL_WINDOW)
     chaotic = dict(POINT, F_b=5000.0 * LBF, omega_mr=60.0 * RPM)    # chaotic to 3000 s
     longer = decide.run("frequency-sweep", **chaotic, **dict(DECIDE, t_end=900.0, transient=800.0))
     assert not longer.decision.early
@@ -195,3 +195,15 @@ def test_decision_counts_count_only_decided_points_in_the_mask():
     assert d["decisions"]["orbit"] == 1 and d["decisions"]["max-span"] == 1
     assert d["decisions"]["chaotic"] == 1 and sum(d["decisions"].values()) == 3
     assert decision_counts(codes[1:2], decided_at[1:2], names, mask[:1])["decided_at_median"] is None
+
+
+def test_a_maximum_span_below_the_final_window_is_refused(tmp_path):
+    from sweep_helpers import cli
+
+    proc = cli(["simulate", "--scenario", "normal", "--horizon", "decide", "--t-end", "300",
+                "--transient", "200"], tmp_path)
+    assert proc.returncode == 2
+    err = proc.stderr.strip().splitlines()
+    assert len(err) == 1 and "at least 500 s" in err[0] and "got 300 s" in err[0]
+    with pytest.raises(InputError, match="at least 500 s"):
+        Settings(horizon="decide", classify=True, t_end=499.0, transient=399.0)
