@@ -269,12 +269,17 @@ BAD = [
     (["--t-max", "20"], "--t-max 20 s must be at least one piece"), (["--piece", "0"], "--piece"),
     (["--learn", "0"], "--learn"), (["--hits", "0"], "--hits"),
     (["--recurrences", "-2"], "--recurrences"), (["--horizon", "decide"], "--horizon decide"),
+    (["--escape-members", "0"], "--escape-members must be at least 1"),
+    (["--escape-t-max", "10"], "--escape-t-max 10 s must be at least one piece"),
+    (["--no-escape", "--escape-members", "8"], "contradict"),
 ]
 
 
 @pytest.mark.parametrize("change, message", BAD)
 def test_bad_mapper_input_is_one_line_and_exit_2(change, message, tmp_path, monkeypatch, capsys):
     argv = list(MAPPED)
+    if change[0] == "--no-escape":
+        argv, change = [*argv, "--no-escape"], change[1:]
     for flag, value in zip(change[::2], change[1::2]):
         if flag in argv:
             argv[argv.index(flag) + 1] = value
