@@ -208,7 +208,11 @@ def grid_job(args: argparse.Namespace, kind: str) -> Job:
     finish = None if kind == "map" else _finish
     describe = f"{kind}: {spec.shape[0]} x {spec.shape[1]} points ({spec.axes[0].name} x " \
                f"{spec.axes[1].name})"
-    return Job(kind, out, describe, spec.n_points, spec.settings.t_end,
+    span = spec.settings.t_end
+    if spec.mapper is not None:      # an upper bound: mapped starts stop when labelled
+        describe += f", mapped (each at most {spec.mapper.t_max:g} s; most stop far sooner)"
+        span = spec.mapper.t_max
+    return Job(kind, out, describe, spec.n_points, span,
                lambda a: _execute(spec, out, a, finish), spec)
 
 
