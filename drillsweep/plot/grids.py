@@ -179,7 +179,8 @@ def plot_basins(ax, grid: GridData, *, zero_marker: bool = True) -> dict:
                      extra_bad={"not_catalogued": grid.ok & (labels == -2)})
     share = np.ravel(cat.fraction)
     out["handles"] = [Patch(facecolor=colors[e], edgecolor="none",
-                            label=cat.label(e, float(share[e]) if e < share.size else None))
+                            label=cat.label(e, float(share[e]) if e < share.size else None)
+                            + _transient_note(grid, e))
                       for e in range(n)] + _no_result_handles(out)
     out["zero_start"] = None
     if zero_marker and _zero_start_inside(grid):
@@ -189,6 +190,21 @@ def plot_basins(ax, grid: GridData, *, zero_marker: bool = True) -> dict:
                                        gid="zero_start", label="zero initial state", zorder=6)
         out["handles"].append(out["zero_start"])
     return out
+
+
+def _transient_note(grid: GridData, e: int) -> str:
+    """', first settling; a chaotic transient (4.3e3 s)' for a mapped grid's entry whose escape
+    ensemble left it (at every value it was measured at), '' otherwise."""
+    tr = grid.transients
+    if tr is None:
+        return ""
+    rows = [r for r, v in enumerate(tr["entry"]) if int(v) == e]
+    if not rows:
+        return ""
+    if all(tr["transient"][r] for r in rows):
+        life = ", ".join(f"{tr['lifetime'][r]:.2g} s" for r in rows[:3])
+        return f"; chaotic transient ({life}{', ...' if len(rows) > 3 else ''})"
+    return "; no escape" if not any(tr["transient"][r] for r in rows) else "; transient at some values"
 
 
 def _zero_start_inside(grid: GridData) -> bool:
@@ -253,8 +269,8 @@ def plot_fractions(ax, grid: GridData) -> dict:
         ax.set_xlim(float(x.min()), float(x.max()))
     ax.set_xlabel(axis.label)
     ax.set_ylabel("fraction of the random starts")
-    out["handles"] = [Patch(facecolor=colors[e], edgecolor="none", label=cat.label(e))
-                      for e in range(n)]
+    out["handles"] = [Patch(facecolor=colors[e], edgecolor="none",
+                            label=cat.label(e) + _transient_note(grid, e)) for e in range(n)]
     if out["asymptotic"]:
         from matplotlib.lines import Line2D
 
