@@ -69,6 +69,10 @@ LOCATE_SEEN = 0.9
 HITS = 30
 #: Shared cells (of the smaller set) at which two located attractors are the same one.
 MERGE_SHARE = 0.1
+#: A streak of HITS passages labels a start with an attractor only if it visits at least this
+#: fraction of the attractor's spread of distinct cells; two located attractors are one only if
+#: their spreads are within this fraction of each other (:func:`alike`).
+SPREAD_FRACTION = 0.5
 #: Starts mapped with an empty atlas to learn it (per parameter value for fractions).
 LEARN = 16
 #: [s] Pieces a start is run in; the tracker reads each piece's passages.
@@ -161,37 +165,59 @@ def share(a: np.ndarray, b: np.ndarray) -> float:
     return np.intersect1d(a, b, assume_unique=True).size / min(len(a), len(b))
 
 
+def spread(keys, window: int) -> float:
+    """The mean number of distinct cells in windows of ``window`` consecutive passages (all
+    passages if fewer): how many cells a stretch of the motion visits. A periodic orbit of p
+    passages visits at most p."""
+    keys = list(keys)
+    w = min(window, len(keys))
+    if w == 0:
+        return 0.0
+    starts = range(0, len(keys) - w + 1, max(1, w // 3))
+    return float(np.mean([len(set(keys[s:s + w])) for s in starts]))
+
+
 @dataclass
 class Tracker:
-    """The recurrence state of one start, fed its passages' cell keys in time order."""
+    """The recurrence state of one start, fed its passages' cell keys in time order.
+
+    ``cells``: per atlas attractor of this value its sorted cell keys, ``spreads`` its
+    :func:`spread`. A small attractor may lie in cells of a large one (an in-contact orbit
+    inside the cloud of a chaotic bouncing state): so the hits are counted per attractor, and a
+    streak of ``hits`` passages labels the start with an attractor only if it visits at least
+    :data:`SPREAD_FRACTION` of that attractor's spread of distinct cells (a start parked on the
+    small orbit does not look like the chaotic state that passes through its cells)."""
 
     m: MapperSettings
-    atlas_keys: np.ndarray            # sorted keys of the atlas (this parameter value)
-    atlas_ids: np.ndarray             # the attractor of each key
+    cells: tuple = ()                  # per attractor, sorted keys
+    spreads: tuple = ()                # per attractor, spread()
     visited: set = field(default_factory=set)
     recurring: int = 0
     locating: list | None = None
     seen: set | None = None
-    current: int = -1
-    hits: int = 0
-    label: int | None = None          # set when decided
-    cells: np.ndarray | None = None   # a new attractor's cells
+    counts: np.ndarray | None = None
+    recent: list = field(default_factory=list)
+    label: int | None = None           # set when decided
+    found: np.ndarray | None = None    # a new attractor's cells ...
+    found_spread: float = math.nan     # ... and its spread
 
     def feed(self, keys: np.ndarray) -> int:
         """Take passages until the start is labelled; returns how many were used."""
-        where = np.searchsorted(self.atlas_keys, keys)
-        where = np.minimum(where, max(len(self.atlas_keys) - 1, 0))
-        found = (self.atlas_keys[where] == keys) if len(self.atlas_keys) else np.zeros(len(keys), bool)
-        ids = np.where(found, self.atlas_ids[where] if len(self.atlas_ids) else -1, -1)
-        for n, (key, a) in enumerate(zip(keys.tolist(), ids.tolist())):
-            if a >= 0:
-                self.hits = self.hits + 1 if a == self.current else 1
-                self.current = a
-                if self.hits >= self.m.hits:
-                    self.label = a
+        keys = np.asarray(keys, dtype=np.int64)
+        inside = np.zeros((len(keys), len(self.cells)), dtype=bool)
+        for a, cells in enumerate(self.cells):
+            if len(cells):
+                where = np.minimum(np.searchsorted(cells, keys), len(cells) - 1)
+                inside[:, a] = cells[where] == keys
+        if self.counts is None:
+            self.counts = np.zeros(len(self.cells), dtype=np.int64)
+        for n, key in enumerate(keys.tolist()):
+            self.recent = (self.recent + [key])[-self.m.hits:]
+            self.counts = np.where(inside[n], self.counts + 1, 0)
+            for a in np.flatnonzero(self.counts >= self.m.hits):
+                if len(set(self.recent)) >= SPREAD_FRACTION * self.spreads[a]:
+                    self.label = int(a)
                     return n + 1
-            else:
-                self.current, self.hits = -1, 0
             if self._recur(key):
                 return n + 1
         return len(keys)
@@ -203,7 +229,9 @@ class Tracker:
                 return False
             inside = sum(k in self.seen for k in self.locating) / len(self.locating)
             if inside >= LOCATE_SEEN:
-                self.label, self.cells = NEW, np.unique(np.array(self.locating, dtype=np.int64))
+                self.label = NEW
+                self.found = np.unique(np.array(self.locating, dtype=np.int64))
+                self.found_spread = spread(self.locating, self.m.hits)
                 return True
             self.visited, self.recurring = set(self.locating), 0     # still on its way
             self.locating = self.seen = None
@@ -222,21 +250,21 @@ class Tracker:
 class MapRun:
     """Maps one start in pieces against an atlas (a point runner: picklable, so loky and dask
     workers take it). ``atlases``: per value of ``along`` (the parameter of a fractions grid,
-    None for basins), the atlas's sorted keys and their attractor numbers. Returns the point
+    None for basins), each atlas attractor's sorted cell keys and spread. Returns the point
     record of its last piece (stitched like an escape member) with ``mapped``, ``mapped_at``
     and ``t_simulated``; while learning (``learning``) also ``cells``, a new attractor's keys."""
 
     m: MapperSettings
     along: str | None = None
-    atlases: tuple = ()               # ((value, keys, ids), ...)
+    atlases: tuple = ()               # ((value, cells per attractor, spreads), ...)
     learning: bool = False
 
-    def atlas(self, params: Params) -> tuple[np.ndarray, np.ndarray]:
+    def atlas(self, params: Params) -> tuple[tuple, tuple]:
         value = None if self.along is None else float(getattr(params, self.along))
-        for v, keys, ids in self.atlases:
+        for v, cells, spreads in self.atlases:
             if v == value or self.along is None:
-                return np.asarray(keys, np.int64), np.asarray(ids, np.int64)
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+                return tuple(cells), tuple(spreads)
+        return (), ()
 
     def __call__(self, params: Params, settings: Settings, state: np.ndarray, phi_mr0: float
                  ) -> dict[str, object]:
@@ -290,7 +318,8 @@ class MapRun:
         rec["mapped_at"] = at
         rec["t_simulated"] = float(sum(q.t_reached for q in pieces))
         if self.learning:
-            rec["cells"] = tracker.cells if tracker.cells is not None else np.zeros(0, np.int64)
+            rec["cells"] = tracker.found if tracker.found is not None else np.zeros(0, np.int64)
+            rec["spread"] = tracker.found_spread
         return rec
 
     def to_dict(self) -> dict[str, object]:
@@ -312,6 +341,14 @@ class Attractor:
     keys: np.ndarray
     record: dict
     learned_from: int
+    spread: float = math.nan      # spread() of its locate passages
+
+
+def alike(keys_a: np.ndarray, spread_a: float, keys_b: np.ndarray, spread_b: float) -> bool:
+    """Whether two located attractors are one found twice: they share :data:`MERGE_SHARE` of
+    the smaller cell set and visit cells alike (spreads within :data:`SPREAD_FRACTION` of each
+    other: an orbit of three cells inside a chaotic state's cloud is not that state)."""
+    return share(keys_a, keys_b) >= MERGE_SHARE and _similar(spread_a, spread_b)
 
 
 def build_atlas(learned: list[tuple[int, dict]]) -> list[Attractor]:
@@ -321,28 +358,20 @@ def build_atlas(learned: list[tuple[int, dict]]) -> list[Attractor]:
         if rec.get("mapped") != NEW or not len(rec["cells"]):
             continue
         keys = np.asarray(rec["cells"], dtype=np.int64)
-        same = [a for a in atlas if share(a.keys, keys) >= MERGE_SHARE]
+        same = [a for a in atlas if alike(a.keys, a.spread, keys, rec["spread"])]
         if same:
             same[0].keys = np.union1d(same[0].keys, keys)
             for other in same[1:]:
                 same[0].keys = np.union1d(same[0].keys, other.keys)
                 atlas.remove(other)
         else:
-            atlas.append(Attractor(keys, rec, k))
+            atlas.append(Attractor(keys, rec, k, float(rec["spread"])))
     return atlas
 
 
-def atlas_table(atlas: list[Attractor]) -> tuple[np.ndarray, np.ndarray]:
-    """(sorted keys, attractor of each key) of an atlas (cells are the attractors' own: merged
-    attractors share none)."""
-    if not atlas:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    keys = np.concatenate([a.keys for a in atlas])
-    ids = np.concatenate([np.full(len(a.keys), i, np.int64) for i, a in enumerate(atlas)])
-    order = np.argsort(keys, kind="stable")
-    keys, ids = keys[order], ids[order]
-    first = np.concatenate([[True], keys[1:] != keys[:-1]])
-    return keys[first], ids[first]
+def atlas_cells(atlas: list[Attractor]) -> tuple[tuple, tuple]:
+    """(cell keys per attractor, spread per attractor) of an atlas, as the Tracker takes them."""
+    return tuple(a.keys for a in atlas), tuple(a.spread for a in atlas)
 
 
 # --- the learn stage ------------------------------------------------------------------------------
@@ -388,7 +417,7 @@ def attach(spec, atlases: list[list[Attractor]]):
 
     values = ([None] if spec.along is None
               else [float(v) for v in spec.axes[0].values])
-    table = tuple((v, *atlas_table(a)) for v, a in zip(values, atlases))
+    table = tuple((v, *atlas_cells(a)) for v, a in zip(values, atlases))
     return replace(spec, atlases=table, atlas_list=tuple(tuple(a) for a in atlases))
 
 
@@ -429,7 +458,8 @@ def with_atlas(spec, writer, backend, quiet: bool = False):
 #: Along a parameter, attractors of neighbouring values are the same one when their modified
 #: Hausdorff distance (:func:`set_distance`) is at most this many cells (of the later value).
 MATCH_CELLS = 2.0
-#: A new attractor joins an atlas one when this share of its passages lie in its cells.
+#: A new attractor joins an atlas one when this share of its passages lie in its cells and it
+#: visits cells alike (spreads within SPREAD_FRACTION).
 JOIN_SHARE = 0.5
 
 
@@ -452,12 +482,16 @@ def _cloud_of_sections(sec: np.ndarray) -> np.ndarray:
     return s[:, [1, 2, 4]]
 
 
+def _similar(a: float, b: float) -> bool:
+    lo, hi = sorted((float(a), float(b)))
+    return lo >= SPREAD_FRACTION * hi
+
+
 def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarray,
-                 widths: np.ndarray) -> tuple[list[_Entry], np.ndarray]:
+                 widths: np.ndarray, hits: int) -> tuple[list[_Entry], np.ndarray]:
     """The entries of one value (its atlas, then new attractors and stuck starts in point order)
     and each of its points' local label (-1 failed, -2 not catalogued)."""
     entries = [_Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths)) for a in atlas]
-    keys_of = [a.keys for a in atlas]
     labels = np.full(len(points), -1, dtype=np.int64)
     stuck_entry = None
     new_entries: list[tuple[int, np.ndarray]] = []     # (entry, keys of its first passages)
@@ -476,18 +510,20 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
             labels[n] = stuck_entry
         else:                                            # NEW: join, or open an entry
             sec = r.sections[k]
-            keys = np.unique(cell_keys(sec[np.isfinite(sec[:, 0])][:, 1:], widths))
-            inside = [np.isin(keys, a).mean() if len(keys) else 0.0 for a in keys_of]
+            seq = cell_keys(sec[np.isfinite(sec[:, 0])][:, 1:], widths)
+            keys, sp = np.unique(seq), spread(seq.tolist(), hits)
+            inside = [np.isin(keys, a.keys).mean() if len(keys) and _similar(sp, a.spread)
+                      else 0.0 for a in atlas]
             if inside and max(inside) >= JOIN_SHARE:
                 labels[n] = int(np.argmax(inside))
                 continue
-            for e, first in new_entries:
-                if share(first, keys) >= MERGE_SHARE:
+            for e, first, first_sp in new_entries:
+                if alike(first, first_sp, keys, sp):
                     labels[n] = e
                     break
             else:
                 labels[n] = len(entries)
-                new_entries.append((len(entries), keys))
+                new_entries.append((len(entries), keys, sp))
                 entries.append(_Entry(_record(r, k), int(k), _cloud_of_sections(sec)))
     return entries, labels
 
@@ -510,6 +546,7 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[d
     g = f[kind]
     mapped = g["mapped"][()].reshape(-1)
     atlases = read_atlases(f)
+    hits = int(json_settings(f)["hits"])
     n0, n1 = g["done"].shape
     rows = n0 if kind == "fractions" else 1
     per_row = n1 if kind == "fractions" else n0 * n1
@@ -520,7 +557,7 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[d
     for i in range(rows):
         pts = np.arange(i * per_row, (i + 1) * per_row)
         widths = f["atlas"]["widths"][i]
-        entries, local = _row_entries(r, atlases[i], mapped, pts, widths)
+        entries, local = _row_entries(r, atlases[i], mapped, pts, widths, hits)
         pairs = sorted((entry_distance(last, e, widths), gid, j)
                        for j, e in enumerate(entries) for gid, last in latest.items())
         assign: dict[int, int] = {}

@@ -80,13 +80,13 @@ def chaotic(spec) -> list[tuple[int, int]]:
 def member_runner(spec, i: int, e: int):
     """The MapRun of a member of attractor e at value i: the atlas without e's cells, no
     recurrences, the escape span."""
-    from .mapper import MapRun, atlas_table
+    from .mapper import MapRun
 
-    value, _, _ = spec.atlases[i]
-    keys, ids = atlas_table(spec.atlas_list[i])
-    keep = ids != e
+    value, cells, spreads = spec.atlases[i]
+    # its own cells emptied: the other attractors keep their numbers
+    cells = tuple(np.zeros(0, np.int64) if a == e else c for a, c in enumerate(cells))
     m = replace(spec.mapper, t_max=spec.escape.t_max, recurrences=10**9)
-    return MapRun(m, spec.along, ((value, keys[keep], ids[keep]),))
+    return MapRun(m, spec.along, ((value, cells, spreads),))
 
 
 def _params(spec, i: int):

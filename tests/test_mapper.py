@@ -30,27 +30,38 @@ def settings(**kw) -> M.MapperSettings:
 
 
 def test_a_repeating_orbit_is_a_new_attractor_after_its_recurrences_and_locate():
-    t = M.Tracker(settings(), np.zeros(0, np.int64), np.zeros(0, np.int64))
+    t = M.Tracker(settings())
     orbit = np.array([11, 22, 33] * 20, dtype=np.int64)
     used = t.feed(orbit)
     # 3 first visits, 5 recurrences start the locate, 10 locate passages end it
     assert (t.label, used) == (M.NEW, 3 + 5 + 10)
-    assert t.cells.tolist() == [11, 22, 33]
+    assert t.found.tolist() == [11, 22, 33] and t.found_spread == 3.0
 
 
 def test_a_locate_window_mostly_outside_the_seen_cells_starts_the_count_again():
-    t = M.Tracker(settings(), np.zeros(0, np.int64), np.zeros(0, np.int64))
+    t = M.Tracker(settings())
     seq = [1, 2] * 4 + list(range(100, 110))          # recurs, then moves on while locating
     assert t.feed(np.array(seq, dtype=np.int64)) == len(seq) and t.label is None
     assert t.feed(np.array([200, 201] * 20, dtype=np.int64)) < 40 and t.label == M.NEW
-    assert t.cells.tolist() == [200, 201]
+    assert t.found.tolist() == [200, 201]
 
 
 def test_consecutive_hits_on_a_known_attractor_label_the_start():
-    keys, ids = np.array([5, 6, 7, 9], np.int64), np.array([0, 0, 1, 1], np.int64)
-    t = M.Tracker(settings(), keys, ids)
+    cells = (np.array([5, 6], np.int64), np.array([7, 9], np.int64))
+    t = M.Tracker(settings(), cells, (1.0, 1.0))
     # 5 then 9 (another attractor) resets the count; 7, 9, 7 are three hits on attractor 1
     assert t.feed(np.array([5, 9, 40, 7, 9, 7, 5, 5], np.int64)) == 6 and t.label == 1
+
+
+def test_a_small_orbit_inside_a_large_attractors_cells_is_not_labelled_with_it():
+    # attractor 0 visits about 3 distinct cells per 3 passages; the start sits on one of its cells
+    big = (np.arange(10, 40, dtype=np.int64),)
+    t = M.Tracker(settings(), big, (3.0,))
+    assert t.feed(np.array([12] * 40, np.int64)) == 3 + 5 + 10 - 2 and t.label == M.NEW
+    assert t.found.tolist() == [12]
+    # the same streak wandering over its cells is labelled at the third hit
+    t = M.Tracker(settings(), big, (3.0,))
+    assert t.feed(np.array([12, 17, 31, 20], np.int64)) == 3 and t.label == 0
 
 
 def test_cell_keys_round_trip_and_distances():
@@ -66,14 +77,17 @@ def test_cell_keys_round_trip_and_distances():
 
 
 def test_an_attractor_found_twice_is_merged_and_a_disjoint_one_kept():
-    def rec(cells):
-        return {"mapped": M.NEW, "cells": np.array(cells, np.int64)}
+    def rec(cells, spread=2.0):
+        return {"mapped": M.NEW, "cells": np.array(cells, np.int64), "spread": spread}
     atlas = M.build_atlas([(0, rec([1, 2, 3, 4])), (5, rec([50, 51])), (9, rec([3, 4, 5, 6])),
-                           (12, {"mapped": M.UNMAPPED, "cells": np.zeros(0, np.int64)})])
-    assert [a.keys.tolist() for a in atlas] == [[1, 2, 3, 4, 5, 6], [50, 51]]
-    assert [a.learned_from for a in atlas] == [0, 5]
-    keys, ids = M.atlas_table(atlas)
-    assert keys.tolist() == [1, 2, 3, 4, 5, 6, 50, 51] and ids.tolist() == [0] * 6 + [1] * 2
+                           (12, {"mapped": M.UNMAPPED, "cells": np.zeros(0, np.int64)}),
+                           (14, rec([2], spread=1.0)), (15, rec([1, 6], spread=0.9))])
+    # 14 shares its cell with the first but visits cells alike (1 vs 2): merged; 15 does not
+    assert [a.keys.tolist() for a in atlas] == [[1, 2, 3, 4, 5, 6], [50, 51], [1, 6]]
+    assert [a.learned_from for a in atlas] == [0, 5, 15]
+    cells, spreads = M.atlas_cells(atlas)
+    assert [c.tolist() for c in cells] == [[1, 2, 3, 4, 5, 6], [50, 51], [1, 6]]
+    assert spreads == (2.0, 2.0, 0.9)
 
 
 def test_asymptotic_fractions_follow_the_escapes():
@@ -131,7 +145,7 @@ def test_points_equal_direct_runs_against_the_stored_atlas(reference):
         labels = f["basins"]["attractor"][()].ravel()
     m = M.MapperSettings(**{k: spec["mapper"][k] for k in ("cell", "recurrences", "locate",
                                                            "hits", "learn", "piece", "t_max")})
-    run = M.MapRun(m, None, ((None, *M.atlas_table(atlases[0])),))
+    run = M.MapRun(m, None, ((None, *M.atlas_cells(atlases[0])),))
     params, s = Params(**spec["params"]), Settings(**spec["settings"])
     for k in (0, 5, 15):
         rec = run(params, s, init[k], 0.0)

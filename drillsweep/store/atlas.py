@@ -5,7 +5,8 @@ merge reads it back instead of learning again).
 Layout: one row per cell, sorted by (value, key): ``cell_value`` (index of the parameter value;
 0 for basins), ``cell_key`` (drillsweep.mapper.cell_keys) and ``cell_attractor`` (the
 attractor's number within its value). One row per attractor: ``value`` (its value's index),
-``widths`` (n_values, 3) the cell widths in (x, x_dot, phi_dot); ``learned_from`` (flat index of the learn start that located it), ``n_cells``, and that start's
+``widths`` (n_values, 3) the cell widths in (x, x_dot, phi_dot); ``learned_from`` (flat index of the learn start that located it), ``n_cells``, ``spread``
+(mean distinct cells per ``hits`` consecutive passages, drillsweep.mapper.spread), and that start's
 located piece: ``attractor_class``, ``stick_slip``, ``bit_bounce``, ``period``, ``x_max``,
 ``x_min``, ``phidot_max``, ``phidot_min``, ``section_points`` (its last lobe passages), ``final_state`` and
 ``phi_mr_end`` (where that window ended: a state on the attractor, drillsweep.transients). Attributes: ``learn_points``, ``mapper_json``,
@@ -46,6 +47,7 @@ def write_atlas(f: h5py.File, atlases, mapper: dict, learn_points: list[int],
     g.create_dataset("learned_from", data=np.array([a.learned_from for _, a in entries],
                                                    dtype=np.int64))
     g.create_dataset("n_cells", data=np.array([len(a.keys) for _, a in entries], dtype=np.int64))
+    g.create_dataset("spread", data=np.array([a.spread for _, a in entries], dtype=np.float64))
     for name, dtype in ENTRY_FIELDS:
         g.create_dataset(name, data=np.array([a.record[name] for _, a in entries], dtype=dtype))
     sec = np.full((len(entries), ENTRY_SECTIONS, 5), np.nan)
@@ -73,7 +75,7 @@ def has_atlas(f: h5py.File) -> bool:
 
 def read_atlas(f: h5py.File) -> list[list[tuple[np.ndarray, dict, int]]]:
     """The atlases of ``f``: per value, per attractor (sorted cell keys, the learn record's
-    fields, the learn start's flat index) — drillsweep.mapper.Attractor's fields."""
+    fields, the learn start's flat index, its spread) — drillsweep.mapper.Attractor's fields."""
     g = f[ATLAS]
     value, key, att = g["cell_value"][()], g["cell_key"][()], g["cell_attractor"][()]
     ent_value = g["value"][()]
@@ -86,7 +88,7 @@ def read_atlas(f: h5py.File) -> list[list[tuple[np.ndarray, dict, int]]]:
         rec["section_points"] = sec[r]
         rec["final_state"] = g["final_state"][r]
         keys = key[(value == i) & (att == e)]
-        out[i].append((np.sort(keys), rec, int(g["learned_from"][r])))
+        out[i].append((np.sort(keys), rec, int(g["learned_from"][r]), float(g["spread"][r])))
     return out
 
 
