@@ -229,12 +229,12 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
     if "mapped" in g:                  # mapped against an atlas (drillsweep.mapper)
         from .mapper import catalogue_entries, mapped_catalogue
 
-        labels, glob, frac, assigns = mapped_catalogue(f, r)
+        labels, glob, frac, assigns, member_entries = mapped_catalogue(f, r)
         cat = Catalogue(labels, [e.representative for e in glob])
         found = catalogue_entries(glob, labels, ENTRY_SECTIONS)
         from .transients import analyse as transients_analyse
 
-        transients_analyse(f, assigns, frac)
+        transients_analyse(f, assigns, frac, member_entries)
     elif kind == "basins":
         cat, frac = basins(r)
         found = entries(r, cat)

@@ -186,11 +186,13 @@ class Tracker:
     inside the cloud of a chaotic bouncing state): so the hits are counted per attractor, and a
     streak of ``hits`` passages labels the start with an attractor only if it visits at least
     :data:`SPREAD_FRACTION` of that attractor's spread of distinct cells (a start parked on the
-    small orbit does not look like the chaotic state that passes through its cells)."""
+    small orbit does not look like the chaotic state that passes through its cells). ``home``:
+    an escape member's own attractor, which its recurrences do not count as new."""
 
     m: MapperSettings
     cells: tuple = ()                  # per attractor, sorted keys
     spreads: tuple = ()                # per attractor, spread()
+    home: tuple | None = None          # an escape member's own attractor (keys, spread)
     visited: set = field(default_factory=set)
     recurring: int = 0
     locating: list | None = None
@@ -200,6 +202,9 @@ class Tracker:
     label: int | None = None           # set when decided
     found: np.ndarray | None = None    # a new attractor's cells ...
     found_spread: float = math.nan     # ... and its spread
+    n_seen: int = 0                    # passages fed so far
+    streak_first: int = -1             # the first passage of the streak that labelled it
+    _recur_first: int = -1
 
     def feed(self, keys: np.ndarray) -> int:
         """Take passages until the start is labelled; returns how many were used."""
@@ -212,13 +217,15 @@ class Tracker:
         if self.counts is None:
             self.counts = np.zeros(len(self.cells), dtype=np.int64)
         for n, key in enumerate(keys.tolist()):
+            self.n_seen += 1
             self.recent = (self.recent + [key])[-self.m.hits:]
             self.counts = np.where(inside[n], self.counts + 1, 0)
             for a in np.flatnonzero(self.counts >= self.m.hits):
                 if len(set(self.recent)) >= SPREAD_FRACTION * self.spreads[a]:
-                    self.label = int(a)
+                    self.label, self.streak_first = int(a), self.n_seen - self.m.hits
                     return n + 1
             if self._recur(key):
+                self.streak_first = self._recur_first
                 return n + 1
         return len(keys)
 
@@ -228,10 +235,11 @@ class Tracker:
             if len(self.locating) < self.m.locate:
                 return False
             inside = sum(k in self.seen for k in self.locating) / len(self.locating)
-            if inside >= LOCATE_SEEN:
-                self.label = NEW
-                self.found = np.unique(np.array(self.locating, dtype=np.int64))
-                self.found_spread = spread(self.locating, self.m.hits)
+            found = np.unique(np.array(self.locating, dtype=np.int64))
+            sp = spread(self.locating, self.m.hits)
+            if inside >= LOCATE_SEEN and not (self.home is not None
+                                              and alike(self.home[0], self.home[1], found, sp)):
+                self.label, self.found, self.found_spread = NEW, found, sp
                 return True
             self.visited, self.recurring = set(self.locating), 0     # still on its way
             self.locating = self.seen = None
@@ -240,6 +248,7 @@ class Tracker:
             self.recurring += 1
             if self.recurring >= self.m.recurrences:
                 self.locating, self.seen = [], set(self.visited)
+                self._recur_first = self.n_seen - self.recurring
         else:
             self.visited.add(key)
             self.recurring = 0
@@ -251,13 +260,17 @@ class MapRun:
     """Maps one start in pieces against an atlas (a point runner: picklable, so loky and dask
     workers take it). ``atlases``: per value of ``along`` (the parameter of a fractions grid,
     None for basins), each atlas attractor's sorted cell keys and spread. Returns the point
-    record of its last piece (stitched like an escape member) with ``mapped``, ``mapped_at``
-    and ``t_simulated``; while learning (``learning``) also ``cells``, a new attractor's keys."""
+    record of its last piece (stitched like an escape member) with ``mapped``, ``mapped_at`` (the
+    first passage of the streak that labelled it) and ``t_simulated``; while learning
+    (``learning``) also ``cells`` and ``spread`` of a new attractor and ``placed_state``,
+    ``placed_phi_mr``, where its locate passages ended. ``home``: an escape member's own
+    attractor (drillsweep.transients), whose cells it is not labelled with nor leaves for."""
 
     m: MapperSettings
     along: str | None = None
     atlases: tuple = ()               # ((value, cells per attractor, spreads), ...)
     learning: bool = False
+    home: tuple | None = None         # an escape member's own attractor (keys, spread)
 
     def atlas(self, params: Params) -> tuple[tuple, tuple]:
         value = None if self.along is None else float(getattr(params, self.along))
@@ -279,10 +292,10 @@ class MapRun:
                                 max_sections=max(settings.max_sections, keep))
         ends = [float(e) for e in piece_ends(self.m.piece, self.m.t_max)]
         plan = [(base.replace(t_end=e - p), False) for p, e in zip([0.0, *ends[:-1]], ends)]
-        tracker = Tracker(self.m, *self.atlas(params))
+        tracker = Tracker(self.m, *self.atlas(params), home=self.home)
         widths = cell_widths(params, self.m.cell)
         y0 = np.array(state, dtype=np.float64)
-        pieces, t, at = [], 0.0, math.nan
+        pieces, t, at, times = [], 0.0, math.nan, []
         for end, p in zip(ends, run_pieces(params, plan, y0, phi_mr0)):
             pieces.append(p)
             if not p.ok:
@@ -295,17 +308,19 @@ class MapRun:
                     t = end
                     break
             else:
-                used = tracker.feed(cell_keys(sec[:, 1:], widths))
+                times += (sec[:, 0] + end - p.settings.t_end).tolist()
+                tracker.feed(cell_keys(sec[:, 1:], widths))
                 if tracker.label is not None:
-                    at = float(sec[used - 1, 0]) + end - p.settings.t_end
+                    at = float(times[tracker.streak_first])
                     t = end
                     break
             t = end
+        placed = pieces[-1].handover() if pieces[-1].ok else (y0, phi_mr0)
         if self.learning and tracker.label == NEW:
             # the attractor's own window, with the exponent: its class, flags and extrema
             from .decide import FINAL_WINDOW
 
-            state, phi = pieces[-1].handover()
+            state, phi = placed
             window = base.replace(t_end=FINAL_WINDOW, max_sections=max(
                 base.max_sections, math.ceil(FINAL_WINDOW / self.m.piece * keep)))
             pieces.append(next(run_pieces(params, [(window, True)], state, phi)))
@@ -320,6 +335,8 @@ class MapRun:
         if self.learning:
             rec["cells"] = tracker.found if tracker.found is not None else np.zeros(0, np.int64)
             rec["spread"] = tracker.found_spread
+            # where the locate passages ended: on the attractor (escape members start here)
+            rec["placed_state"], rec["placed_phi_mr"] = np.asarray(placed[0]), float(placed[1])
         return rec
 
     def to_dict(self) -> dict[str, object]:
@@ -488,13 +505,32 @@ def _similar(a: float, b: float) -> bool:
 
 
 def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarray,
-                 widths: np.ndarray, hits: int) -> tuple[list[_Entry], np.ndarray]:
-    """The entries of one value (its atlas, then new attractors and stuck starts in point order)
-    and each of its points' local label (-1 failed, -2 not catalogued)."""
+                 widths: np.ndarray, hits: int, escapes: list[np.ndarray] = ()
+                 ) -> tuple[list[_Entry], np.ndarray, list[int]]:
+    """The entries of one value (its atlas, then new attractors and stuck starts in point order,
+    then attractors only escape members found) and each of its points' local label (-1 failed,
+    -2 not catalogued), and the local entry of each of ``escapes`` (the last lobe passages of
+    members that found an attractor the atlas lacks; representative -1: no grid point)."""
     entries = [_Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths)) for a in atlas]
     labels = np.full(len(points), -1, dtype=np.int64)
     stuck_entry = None
-    new_entries: list[tuple[int, np.ndarray]] = []     # (entry, keys of its first passages)
+    new_entries: list[tuple[int, np.ndarray, float]] = []   # (entry, first keys, spread)
+
+    def place(sec: np.ndarray, record: dict, representative: int) -> int:
+        """A new attractor's entry: an atlas one it lies in, a new one it is alike, or its own."""
+        seq = cell_keys(sec[np.isfinite(sec[:, 0])][:, 1:], widths)
+        keys, sp = np.unique(seq), spread(seq.tolist(), hits)
+        inside = [np.isin(keys, a.keys).mean() if len(keys) and _similar(sp, a.spread)
+                  else 0.0 for a in atlas]
+        if inside and max(inside) >= JOIN_SHARE:
+            return int(np.argmax(inside))
+        for e, first, first_sp in new_entries:
+            if alike(first, first_sp, keys, sp):
+                return e
+        new_entries.append((len(entries), keys, sp))
+        entries.append(_Entry(record, representative, _cloud_of_sections(sec)))
+        return len(entries) - 1
+
     for n, k in enumerate(points):
         if not r.ok[k] or mapped[k] in (FAILED, -1):
             continue
@@ -509,23 +545,20 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
                 entries.append(_Entry(_record(r, k), int(k), np.zeros((0, 3)), stuck=True))
             labels[n] = stuck_entry
         else:                                            # NEW: join, or open an entry
-            sec = r.sections[k]
-            seq = cell_keys(sec[np.isfinite(sec[:, 0])][:, 1:], widths)
-            keys, sp = np.unique(seq), spread(seq.tolist(), hits)
-            inside = [np.isin(keys, a.keys).mean() if len(keys) and _similar(sp, a.spread)
-                      else 0.0 for a in atlas]
-            if inside and max(inside) >= JOIN_SHARE:
-                labels[n] = int(np.argmax(inside))
-                continue
-            for e, first, first_sp in new_entries:
-                if alike(first, first_sp, keys, sp):
-                    labels[n] = e
-                    break
-            else:
-                labels[n] = len(entries)
-                new_entries.append((len(entries), keys, sp))
-                entries.append(_Entry(_record(r, k), int(k), _cloud_of_sections(sec)))
-    return entries, labels
+            labels[n] = place(r.sections[k], _record(r, k), int(k))
+    found = [place(sec, _escape_record(sec), -1) for sec in escapes]
+    return entries, labels, found
+
+
+def _escape_record(sec: np.ndarray) -> dict:
+    """What a member's last passages say of an attractor only escape members found: its
+    section points and x / phi_dot range over them (no window: class and flags unknown, -1)."""
+    s = sec[np.isfinite(sec[:, 0])]
+    return {"attractor_class": -1, "stick_slip": -1, "bit_bounce": -1, "period": -1,
+            "x_max": float(s[:, 1].max()) if len(s) else math.nan,
+            "x_min": float(s[:, 1].min()) if len(s) else math.nan,
+            "phidot_max": float(s[:, 4].max()) if len(s) else math.nan,
+            "phidot_min": float(s[:, 4].min()) if len(s) else math.nan, "section_points": sec}
 
 
 def entry_distance(a: _Entry, b: _Entry, widths: np.ndarray) -> float:
@@ -536,9 +569,10 @@ def entry_distance(a: _Entry, b: _Entry, widths: np.ndarray) -> float:
     return set_distance(a.cloud, b.cloud, widths)
 
 
-def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[dict]]:
-    """Labels (per point), entries, fractions and, per value, the catalogue number of each of
-    its local entries (its atlas attractors first) of a mapped basins or fractions file: per
+def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[dict], dict]:
+    """Labels (per point), entries, fractions, per value the catalogue number of each of its
+    local entries (its atlas attractors first), and the catalogue number of every escape member
+    that found an attractor the atlas lacks, of a mapped basins or fractions file: per
     value its entries (:func:`_row_entries`); along a parameter, matched to the latest
     occurrence of every attractor numbered so far by :func:`entry_distance`, closest first,
     each at most once, within :data:`MATCH_CELLS`."""
@@ -547,6 +581,8 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[d
     mapped = g["mapped"][()].reshape(-1)
     atlases = read_atlases(f)
     hits = int(json_settings(f)["hits"])
+    new_escapes = _new_escapes(f)
+    member_entries: dict[tuple[int, int], int] = {}
     n0, n1 = g["done"].shape
     rows = n0 if kind == "fractions" else 1
     per_row = n1 if kind == "fractions" else n0 * n1
@@ -557,7 +593,9 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[d
     for i in range(rows):
         pts = np.arange(i * per_row, (i + 1) * per_row)
         widths = f["atlas"]["widths"][i]
-        entries, local = _row_entries(r, atlases[i], mapped, pts, widths, hits)
+        escapes = [(key, sec) for key, (value, sec) in new_escapes.items() if value == i]
+        entries, local, found = _row_entries(r, atlases[i], mapped, pts, widths, hits,
+                                             [sec for _, sec in escapes])
         pairs = sorted((entry_distance(last, e, widths), gid, j)
                        for j, e in enumerate(entries) for gid, last in latest.items())
         assign: dict[int, int] = {}
@@ -574,12 +612,27 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[d
         labels[pts] = lab
         fractions.append(lab)
         assigns.append(assign)
+        member_entries.update({key: assign[e] for (key, _), e in zip(escapes, found)})
     frac = np.zeros((rows, len(glob)))
     for i, lab in enumerate(fractions):
         good = lab[lab != -1]
         if good.size:
             frac[i] = np.bincount(good[good >= 0], minlength=len(glob)) / good.size
-    return labels, glob, (frac[0] if kind == "basins" else frac), assigns
+    return labels, glob, (frac[0] if kind == "basins" else frac), assigns, member_entries
+
+
+def _new_escapes(f) -> dict[tuple[int, int], tuple[int, np.ndarray]]:
+    """(row, member) -> (value, last passages) of the escape members that found an attractor
+    the atlas lacks (drillsweep.transients; none without the group or with members not done)."""
+    if "transients" not in f:
+        return {}
+    g = f["transients"]
+    dest, done = g["destination"][()], g["member_done"][()].astype(bool)
+    if not done.all():
+        return {}
+    value, sec = g["value"][()], g["destination_sections"]
+    return {(int(r), int(k)): (int(value[r]), sec[r, k])
+            for r, k in zip(*np.nonzero((dest == NEW) & done))}
 
 
 def _record(r, k: int) -> dict:

@@ -84,9 +84,10 @@ def member_runner(spec, i: int, e: int):
 
     value, cells, spreads = spec.atlases[i]
     # its own cells emptied: the other attractors keep their numbers
+    home = (cells[e], spreads[e])
     cells = tuple(np.zeros(0, np.int64) if a == e else c for a, c in enumerate(cells))
-    m = replace(spec.mapper, t_max=spec.escape.t_max, recurrences=10**9)
-    return MapRun(m, spec.along, ((value, cells, spreads),))
+    m = replace(spec.mapper, t_max=spec.escape.t_max)
+    return MapRun(m, spec.along, ((value, cells, spreads),), home=home)
 
 
 def _params(spec, i: int):
@@ -114,10 +115,10 @@ def run(spec, writer, backend, quiet: bool = False) -> None:
         for k in range(spec.escape.members):
             if done[r, k]:
                 continue
-            state = np.array(rec["final_state"], dtype=np.float64)
+            state = np.array(rec["placed_state"], dtype=np.float64)
             state[0] += (k + 1) * spec.escape.spread
             wave.append(((r, k), (_params(spec, i), spec.settings, state,
-                                  float(rec["phi_mr_end"]), runner)))
+                                  float(rec["placed_phi_mr"]), runner)))
     if not wave:
         return
     if not quiet:
@@ -125,7 +126,7 @@ def run(spec, writer, backend, quiet: bool = False) -> None:
               file=sys.stderr)
     with _Interrupts(), backend:
         for (r, k), rec in backend.map(wave):
-            write_member(f, r, k, *outcome(rec))
+            write_member(f, r, k, *outcome(rec), rec["section_points"])
 
 
 def outcome(rec: dict) -> tuple[int, float, int, float]:
@@ -133,10 +134,10 @@ def outcome(rec: dict) -> tuple[int, float, int, float]:
     record: it left
     when it was labelled with another attractor or stuck; otherwise it is censored where its
     run ended (t_max, or a failed piece)."""
-    from .mapper import STUCK
+    from .mapper import NEW, STUCK
 
     m = int(rec["mapped"])
-    if m >= 0 or m == STUCK:
+    if m >= 0 or m in (STUCK, NEW):
         return 1, float(rec["mapped_at"]), m, float(rec["t_simulated"])
     return 0, float(rec["t_simulated"]), -1, float(rec["t_simulated"])
 
@@ -148,7 +149,7 @@ class Transient:
     value: int
     attractor: int                 # its number in its value's atlas
     stats: object                  # drillsweep.escape.EscapeStats
-    destinations: dict             # atlas attractor (or mapper.STUCK) -> members that went there
+    destinations: dict             # atlas attractor (mapper.NEW, STUCK) -> members that went there
 
 
 def measured(f) -> list[Transient]:
@@ -190,27 +191,34 @@ def asymptotic(fraction: np.ndarray, moves: dict[int, dict[int, float]]) -> np.n
     return f
 
 
-def analyse(f, assigns: list[dict], fraction: np.ndarray) -> list[dict] | None:
+def analyse(f, assigns: list[dict], fraction: np.ndarray, member_entries: dict | None = None
+            ) -> list[dict] | None:
     """Each measured attractor's statistics under its catalogue number, and the asymptotic
     fractions (per value; the basins' single row), written into the ``transients`` group.
-    ``assigns``: per value, local entry -> catalogue number (mapper.mapped_catalogue). None
-    when the file has no members, or not all done (a shard)."""
-    from .mapper import STUCK
+    ``assigns``: per value, local entry -> catalogue number; ``member_entries``: (row, member)
+    -> catalogue number of a member that found an attractor the atlas lacks
+    (mapper.mapped_catalogue). None when the file has no members, or not all done (a shard)."""
     from .store.transients import done_mask, write_statistics
 
     if GROUP not in f or not done_mask(f).all():
         return None
     frac = np.atleast_2d(np.asarray(fraction, dtype=np.float64))
     rows, moves = [], [dict() for _ in range(frac.shape[0])]
-    for t in measured(f):
+    member_entries = member_entries or {}
+    for r, t in enumerate(measured(f)):
         gid = assigns[t.value][t.attractor]
         s = t.stats
         rows.append({"entry": gid, "kappa": s.kappa, "kappa_lo": s.kappa_lo,
                      "kappa_hi": s.kappa_hi, "lifetime": s.lifetime,
                      "lifetime_lo": s.lifetime_lo, "lifetime_hi": s.lifetime_hi,
                      "escapes": s.escaped, "transient": int(s.transient)})
-        went = {assigns[t.value][d]: n for d, n in t.destinations.items()
-                if d != STUCK and d in assigns[t.value]}
+        went: dict[int, int] = {}
+        for d, n in t.destinations.items():
+            if d >= 0 and d in assigns[t.value]:
+                went[assigns[t.value][d]] = went.get(assigns[t.value][d], 0) + n
+        for (rr, _), e in member_entries.items():     # attractors the atlas lacked
+            if rr == r:
+                went[e] = went.get(e, 0) + 1
         total = sum(went.values())
         if s.transient and total:
             moves[t.value][gid] = {d: n / total for d, n in went.items()}

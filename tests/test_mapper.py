@@ -46,6 +46,16 @@ def test_a_locate_window_mostly_outside_the_seen_cells_starts_the_count_again():
     assert t.found.tolist() == [200, 201]
 
 
+def test_an_escape_member_recurring_on_its_own_attractor_has_not_left_it():
+    home = (np.array([1, 2, 3], np.int64), 3.0)
+    t = M.Tracker(settings(), (), (), home=home)
+    assert t.feed(np.array([1, 2, 3] * 12, np.int64)) == 36 and t.label is None
+    # then it moves to a cycle of its own: found after its recurrences and locate, and the
+    # streak starts at the first recurrence of the new cycle
+    assert t.feed(np.array([7, 8] * 20, np.int64)) == 2 + 5 + 10 and t.label == M.NEW
+    assert t.found.tolist() == [7, 8] and t.streak_first == 36 + 2
+
+
 def test_consecutive_hits_on_a_known_attractor_label_the_start():
     cells = (np.array([5, 6], np.int64), np.array([7, 9], np.int64))
     t = M.Tracker(settings(), cells, (1.0, 1.0))

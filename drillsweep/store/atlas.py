@@ -8,8 +8,9 @@ attractor's number within its value). One row per attractor: ``value`` (its valu
 ``widths`` (n_values, 3) the cell widths in (x, x_dot, phi_dot); ``learned_from`` (flat index of the learn start that located it), ``n_cells``, ``spread``
 (mean distinct cells per ``hits`` consecutive passages, drillsweep.mapper.spread), and that start's
 located piece: ``attractor_class``, ``stick_slip``, ``bit_bounce``, ``period``, ``x_max``,
-``x_min``, ``phidot_max``, ``phidot_min``, ``section_points`` (its last lobe passages), ``final_state`` and
-``phi_mr_end`` (where that window ended: a state on the attractor, drillsweep.transients). Attributes: ``learn_points``, ``mapper_json``,
+``x_min``, ``phidot_max``, ``phidot_min``, ``section_points`` (its last lobe passages), ``placed_state`` and
+``placed_phi_mr`` (where its locate passages ended: a state on the attractor, where the escape
+members of drillsweep.transients start). Attributes: ``learn_points``, ``mapper_json``,
 ``learn_simulated`` [s] (the time the learn starts integrated in all); ``complete`` is set last: a group without it (a run killed while writing it) is
 learnt again.
 """
@@ -25,7 +26,7 @@ ATLAS = "atlas"
 #: Per-attractor fields kept from the learn start's record (name, dtype).
 ENTRY_FIELDS = (("attractor_class", "i1"), ("stick_slip", "i1"), ("bit_bounce", "i1"),
                 ("period", "i2"), ("x_max", "f8"), ("x_min", "f8"), ("phidot_max", "f8"),
-                ("phidot_min", "f8"), ("phi_mr_end", "f8"))
+                ("phidot_min", "f8"), ("placed_phi_mr", "f8"))
 ENTRY_SECTIONS = 32
 
 
@@ -55,8 +56,8 @@ def write_atlas(f: h5py.File, atlases, mapper: dict, learn_points: list[int],
         s = np.asarray(a.record["section_points"], dtype=np.float64)[-ENTRY_SECTIONS:]
         sec[r, :len(s)] = s
     g.create_dataset("section_points", data=sec)
-    g.create_dataset("final_state", data=np.array([a.record["final_state"] for _, a in entries],
-                                                  dtype=np.float64).reshape(-1, 4))
+    g.create_dataset("placed_state", data=np.array([a.record["placed_state"] for _, a in entries],
+                                                   dtype=np.float64).reshape(-1, 4))
     w = g.create_dataset("widths", data=np.asarray(widths, dtype=np.float64).reshape(-1, 3))
     w.attrs["units"] = "m, m/s, rad/s"
     w.attrs["long_name"] = "cell widths in (x, x_dot, phi_dot) at each value"
@@ -86,7 +87,7 @@ def read_atlas(f: h5py.File) -> list[list[tuple[np.ndarray, dict, int]]]:
         e = len(out[i])
         rec = {name: v[r].item() for name, v in fields.items()}
         rec["section_points"] = sec[r]
-        rec["final_state"] = g["final_state"][r]
+        rec["placed_state"] = g["placed_state"][r]
         keys = key[(value == i) & (att == e)]
         out[i].append((np.sort(keys), rec, int(g["learned_from"][r]), float(g["spread"][r])))
     return out

@@ -5,8 +5,10 @@ one's statistics and the asymptotic fractions.
 Layout: per measured attractor r (rows) ``value``, ``attractor`` (its number in its value's
 atlas), ``learned_from``; per (r, member) ``member_done`` (not ``done``: the group is not a grid of points), ``escaped`` (1 left, 0 censored),
 ``escape_time`` [s] (the passage that labelled its destination, or where it was censored) and
-``destination`` (the atlas attractor it reached, -3 stuck, -1 none), ``member_simulated`` [s]
-(the time it integrated). Written at analysis:
+``destination`` (the atlas attractor it reached, -2 one the atlas lacks, found by its own
+recurrences, -3 stuck, -1 none), ``member_simulated`` [s] (the time it integrated) and
+``destination_sections`` (its last lobe passages: how a destination the atlas lacks is
+catalogued). Written at analysis:
 ``entry`` (the catalogue entry of each row), ``kappa``, ``kappa_lo``, ``kappa_hi`` [1/s],
 ``lifetime``, ``lifetime_lo``, ``lifetime_hi`` [s], ``escapes``, ``transient`` (1 a chaotic
 transient, 0 no escape over the span: an attractor at this span), and
@@ -22,6 +24,8 @@ import h5py
 import numpy as np
 
 GROUP = "transients"
+#: Lobe passages kept per member (its last ones: on the attractor it reached, if any).
+SECTIONS = 32
 MEMBER_FIELDS = (("member_done", "i1", 0), ("escaped", "i1", -1), ("escape_time", "f8", np.nan),
                  ("destination", "i2", -1), ("member_simulated", "f8", np.nan))
 STATS_FIELDS = (("entry", "i8"), ("kappa", "f8"), ("kappa_lo", "f8"), ("kappa_hi", "f8"),
@@ -39,6 +43,8 @@ def create_transients(f: h5py.File, entries: list[tuple[int, int]], learned_from
     g.create_dataset("learned_from", data=np.array(learned_from, dtype=np.int64))
     for name, dtype, fill in MEMBER_FIELDS:
         g.create_dataset(name, data=np.full((n, members), fill, dtype=dtype), fillvalue=fill)
+    g.create_dataset("destination_sections", data=np.full((n, members, SECTIONS, 5), np.nan),
+                     fillvalue=np.nan)
     for key, value in settings.items():
         g.attrs[key] = value
     g.attrs["settings_json"] = json.dumps(settings, sort_keys=True)
@@ -50,9 +56,11 @@ def done_mask(f: h5py.File) -> np.ndarray:
 
 
 def write_member(f: h5py.File, r: int, k: int, escaped: int, time: float, destination: int,
-                 simulated: float) -> None:
-    """One member's outcome (and the time it integrated), its done flag last."""
+                 simulated: float, sections: np.ndarray) -> None:
+    """One member's outcome, the time it integrated and its last lobe passages, its done flag
+    last."""
     g = f[GROUP]
+    g["destination_sections"][r, k] = sections
     g["member_simulated"][r, k] = simulated
     g["escaped"][r, k] = escaped
     g["escape_time"][r, k] = time
