@@ -69,9 +69,9 @@ LOCATE_SEEN = 0.9
 HITS = 30
 #: Shared cells (of the smaller set) at which two located attractors are the same one.
 MERGE_SHARE = 0.1
-#: A streak of HITS passages labels a start with an attractor only if it visits at least this
-#: fraction of the attractor's spread of distinct cells; two located attractors are one only if
-#: their spreads are within this fraction of each other (:func:`alike`).
+#: A streak of HITS passages labels a start with an attractor only if the distinct cells it
+#: visits are within this fraction of the attractor's spread, both ways; two located attractors
+#: are one only if their spreads are (:func:`alike`).
 SPREAD_FRACTION = 0.5
 #: Starts mapped with an empty atlas to learn it (per parameter value for fractions).
 LEARN = 16
@@ -184,9 +184,10 @@ class Tracker:
     ``cells``: per atlas attractor of this value its sorted cell keys, ``spreads`` its
     :func:`spread`. A small attractor may lie in cells of a large one (an in-contact orbit
     inside the cloud of a chaotic bouncing state): so the hits are counted per attractor, and a
-    streak of ``hits`` passages labels the start with an attractor only if it visits at least
-    :data:`SPREAD_FRACTION` of that attractor's spread of distinct cells (a start parked on the
-    small orbit does not look like the chaotic state that passes through its cells). ``home``:
+    streak of ``hits`` passages labels the start with an attractor only if the number of
+    distinct cells it visits is within :data:`SPREAD_FRACTION` of that attractor's spread, both
+    ways (a start parked on the small orbit does not look like the chaotic state that passes
+    through its cells, nor a start on the chaotic state like the orbit). ``home``:
     an escape member's own attractor, which its recurrences do not count as new."""
 
     m: MapperSettings
@@ -221,7 +222,7 @@ class Tracker:
             self.recent = (self.recent + [key])[-self.m.hits:]
             self.counts = np.where(inside[n], self.counts + 1, 0)
             for a in np.flatnonzero(self.counts >= self.m.hits):
-                if len(set(self.recent)) >= SPREAD_FRACTION * self.spreads[a]:
+                if _similar(len(set(self.recent)), self.spreads[a]):
                     self.label, self.streak_first = int(a), self.n_seen - self.m.hits
                     return n + 1
             if self._recur(key):

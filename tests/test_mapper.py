@@ -72,6 +72,10 @@ def test_a_small_orbit_inside_a_large_attractors_cells_is_not_labelled_with_it()
     # the same streak wandering over its cells is labelled at the third hit
     t = M.Tracker(settings(), big, (3.0,))
     assert t.feed(np.array([12, 17, 31, 20], np.int64)) == 3 and t.label == 0
+    # ... and a start wandering over the cells of a one-cell orbit is not labelled with it
+    orbit = (np.arange(10, 16, dtype=np.int64),)
+    t = M.Tracker(settings(), orbit, (1.0,))
+    assert t.feed(np.array([10, 12, 14, 11, 13, 15], np.int64)) == 6 and t.label is None
 
 
 def test_cell_keys_round_trip_and_distances():
