@@ -229,12 +229,12 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
     if "mapped" in g:                  # mapped against an atlas (drillsweep.mapper)
         from .mapper import catalogue_entries, mapped_catalogue
 
-        labels, glob, frac, assigns, member_entries = mapped_catalogue(f, r)
-        cat = Catalogue(labels, [e.representative for e in glob])
-        found = catalogue_entries(glob, labels, ENTRY_SECTIONS)
+        mc = mapped_catalogue(f, r)
+        cat, frac = Catalogue(mc.labels, [e.representative for e in mc.entries]), mc.fraction
+        found = catalogue_entries(mc.entries, mc.labels, ENTRY_SECTIONS)
         from .transients import analyse as transients_analyse
 
-        transients_analyse(f, assigns, frac, member_entries)
+        transients_analyse(f, mc.assigns, frac, mc.member_entries)
     elif kind == "basins":
         cat, frac = basins(r)
         found = entries(r, cat)

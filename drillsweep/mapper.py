@@ -326,6 +326,7 @@ class MapRun:
                 base.max_sections, math.ceil(FINAL_WINDOW / self.m.piece * keep)))
             pieces.append(next(run_pieces(params, [(window, True)], state, phi)))
             t += FINAL_WINDOW
+
         last = pieces[-1]
         start = t - last.settings.t_end if last.ok else t
         rec = point_record(stitch(base.replace(t_end=max(self.m.t_max, t)), y0, phi_mr0,
@@ -352,7 +353,7 @@ def learn_points(n_points: int, learn: int) -> list[int]:
     return sorted({int(i * n_points // n) for i in range(n)})
 
 
-@dataclass
+@dataclass(eq=False)
 class Attractor:
     """One attractor of the atlas: its cells and the learn record that located it."""
 
@@ -381,7 +382,7 @@ def build_atlas(learned: list[tuple[int, dict]]) -> list[Attractor]:
             same[0].keys = np.union1d(same[0].keys, keys)
             for other in same[1:]:
                 same[0].keys = np.union1d(same[0].keys, other.keys)
-                atlas.remove(other)
+            atlas = [a for a in atlas if not any(a is o for o in same[1:])]
         else:
             atlas.append(Attractor(keys, rec, k, float(rec["spread"])))
     return atlas
@@ -479,6 +480,8 @@ MATCH_CELLS = 2.0
 #: A new attractor joins an atlas one when this share of its passages lie in its cells and it
 #: visits cells alike (spreads within SPREAD_FRACTION).
 JOIN_SHARE = 0.5
+#: ... or when its passages are within this many cells of an entry's (set_distance).
+JOIN_CELLS = 1.0
 
 
 @dataclass
@@ -518,18 +521,27 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
     new_entries: list[tuple[int, np.ndarray, float]] = []   # (entry, first keys, spread)
 
     def place(sec: np.ndarray, record: dict, representative: int) -> int:
-        """A new attractor's entry: an atlas one it lies in, a new one it is alike, or its own."""
+        """A new attractor's entry: an atlas one it lies in or next to, a new one it is alike or
+        next to (within :data:`JOIN_CELLS` by set_distance), or its own. (Its passages are
+        few, 32: two samples of one orbit, one still converging, may share no cell.)"""
         seq = cell_keys(sec[np.isfinite(sec[:, 0])][:, 1:], widths)
         keys, sp = np.unique(seq), spread(seq.tolist(), hits)
+        cloud = _cloud_of_sections(sec)
         inside = [np.isin(keys, a.keys).mean() if len(keys) and _similar(sp, a.spread)
                   else 0.0 for a in atlas]
         if inside and max(inside) >= JOIN_SHARE:
             return int(np.argmax(inside))
+        # (the distance is the larger mean of the two ways: a small orbit inside a chaotic
+        # state's cloud is near it one way and far the other)
+        near = [(set_distance(cloud, entries[e].cloud, widths), e) for e in range(len(atlas))]
+        near += [(set_distance(cloud, entries[e].cloud, widths), e) for e, _, _ in new_entries]
         for e, first, first_sp in new_entries:
             if alike(first, first_sp, keys, sp):
                 return e
+        if near and min(near)[0] <= JOIN_CELLS:
+            return min(near)[1]
         new_entries.append((len(entries), keys, sp))
-        entries.append(_Entry(record, representative, _cloud_of_sections(sec)))
+        entries.append(_Entry(record, representative, cloud))
         return len(entries) - 1
 
     for n, k in enumerate(points):
@@ -570,7 +582,7 @@ def entry_distance(a: _Entry, b: _Entry, widths: np.ndarray) -> float:
     return set_distance(a.cloud, b.cloud, widths)
 
 
-def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[dict], dict]:
+def mapped_catalogue(f, r) -> Mapped:
     """Labels (per point), entries, fractions, per value the catalogue number of each of its
     local entries (its atlas attractors first), and the catalogue number of every escape member
     that found an attractor the atlas lacks, of a mapped basins or fractions file: per
@@ -590,7 +602,7 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[d
     labels = np.full(n0 * n1, -1, dtype=np.int64)
     glob: list[_Entry] = []
     latest: dict[int, _Entry] = {}
-    fractions, assigns = [], []
+    fractions, assigns, per_value = [], [], []
     for i in range(rows):
         pts = np.arange(i * per_row, (i + 1) * per_row)
         widths = f["atlas"]["widths"][i]
@@ -614,12 +626,44 @@ def mapped_catalogue(f, r) -> tuple[np.ndarray, list[_Entry], np.ndarray, list[d
         fractions.append(lab)
         assigns.append(assign)
         member_entries.update({key: assign[e] for (key, _), e in zip(escapes, found)})
+        per_value.append({assign[j]: e for j, e in enumerate(entries)})
     frac = np.zeros((rows, len(glob)))
     for i, lab in enumerate(fractions):
         good = lab[lab != -1]
         if good.size:
             frac[i] = np.bincount(good[good >= 0], minlength=len(glob)) / good.size
-    return labels, glob, (frac[0] if kind == "basins" else frac), assigns, member_entries
+    return Mapped(labels, glob, frac[0] if kind == "basins" else frac, assigns, member_entries,
+                  per_value)
+
+
+@dataclass(frozen=True)
+class Mapped:
+    """The catalogue of a mapped file (:func:`mapped_catalogue`)."""
+
+    labels: np.ndarray             # per point: catalogue number, -1 failed, -2 not catalogued
+    entries: list                  # per catalogue number: its first _Entry
+    fraction: np.ndarray           # first settling: (entries,) or (values, entries)
+    assigns: list                  # per value: local entry -> catalogue number
+    member_entries: dict           # (row, member) -> catalogue number of an escape's find
+    per_value: list                # per value: catalogue number -> that value's _Entry
+
+    def separation(self, widths: np.ndarray) -> tuple[float, tuple]:
+        """The smallest distance (entry_distance, in cells of each value) between two
+        different catalogue entries present at the same value or at neighbouring values, and
+        the pair and values where it is: how close two entries come to being one attractor
+        (the matching joins at MATCH_CELLS)."""
+        best, where = math.inf, ()
+        for i, here in enumerate(self.per_value):
+            for k in (i, i + 1):
+                if k >= len(self.per_value):
+                    continue
+                for a, ea in here.items():
+                    for b, eb in self.per_value[k].items():
+                        if a != b:
+                            d = entry_distance(ea, eb, widths[k])
+                            if d < best:
+                                best, where = d, (a, b, i, k)
+        return best, where
 
 
 def _new_escapes(f) -> dict[tuple[int, int], tuple[int, np.ndarray]]:

@@ -102,6 +102,9 @@ def test_an_attractor_found_twice_is_merged_and_a_disjoint_one_kept():
     cells, spreads = M.atlas_cells(atlas)
     assert [c.tolist() for c in cells] == [[1, 2, 3, 4, 5, 6], [50, 51], [1, 6]]
     assert spreads == (2.0, 2.0, 0.9)
+    # one that joins two found before merges them into the first
+    atlas = M.build_atlas([(0, rec([1, 2])), (1, rec([5, 6])), (2, rec([2, 5]))])
+    assert [a.keys.tolist() for a in atlas] == [[1, 2, 5, 6]] and atlas[0].learned_from == 0
 
 
 def test_asymptotic_fractions_follow_the_escapes():
