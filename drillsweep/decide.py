@@ -252,9 +252,10 @@ def _stable_orbit(prob: Problem, seed: np.ndarray, candidates: list[int]) -> Per
     """The stable orbit shooting finds from ``seed`` with the first candidate period that
     converges, or None. A Newton that stopped at a residual within the shooting tolerance
     (100 rtol) counts as converged here: across the printed transition's torque jump
-    (g = -eta) the return map is only that accurate and its Jacobian lacks the saltation term
-    (issue 17), so the residual stalls at 30-50 rtol at rtol 1e-9 and 1e-10 on bouncing orbits
-    that converge at 1e-8; a class must not hinge on that."""
+    (g = -eta) the return map is only that accurate (the step control meets a jump of the field;
+    its Jacobian carries the saltation term, kernel.tangent), so the residual stalls at 30-50 rtol
+    at rtol 1e-9 and 1e-10 on bouncing orbits that converge at 1e-8; a class must not hinge on
+    that."""
     for p in candidates:
         orbit = _converge(prob, seed, int(p))
         if orbit.converged:

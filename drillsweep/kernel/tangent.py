@@ -2,6 +2,15 @@
 4th-order Magnus step and a 4x4 matrix exponential, :func:`expm4`) and the fundamental matrix of a
 step for the return map's monodromy (:func:`fundamental_step`). Compiled only into the entry points
 that ask for it (``--classify``, ``--shoot``).
+
+**Saltation.** With the printed transition (Eq 15) the bit torque jumps by k_c (2/3 r_h) eta f
+where the gap crosses g = -eta: the vector field is discontinuous across the surface
+h(y) = x - s_0 sin(n_b phi) + eta = 0, and a perturbation that crosses it earlier or later
+picks up the jump. Both carry it across with the saltation matrix
+S = I + (f+ - f-) n^T / (n^T f-), n = grad h = (1, 0, -s_0 n_b cos(n_b phi), 0), at the crossing
+located on the step's dense output (:func:`band_crossing`), the Magnus step split there. Only the
+phi_ddot component of f jumps, so S changes the fourth row only. With the continuous transition
+the field is continuous there (only its Jacobian kinks) and S = I.
 """
 
 from __future__ import annotations
@@ -9,8 +18,24 @@ from __future__ import annotations
 import math
 
 from ._cache import njit
-from .layout import O_LYAP_SUM, P_INV_I_T, P_INV_M_A, P_K_A, P_K_C, P_K_T, P_S_0
-from .model import _fill_jacobian
+from .layout import (
+    O_LYAP_SUM,
+    P_CONTINUOUS,
+    P_ETA,
+    P_EPS,
+    P_FRIC_ARM,
+    P_INV_I_T,
+    P_INV_M_A,
+    P_K_A,
+    P_K_C,
+    P_K_T,
+    P_MU_D,
+    P_MU_E,
+    P_N_B,
+    P_S_0,
+    P_TAU,
+)
+from .model import _fill_jacobian, friction
 from .dense import hermite
 
 # --- tangent-linear observer: the largest Lyapunov exponent (Benettin) -------------------------
@@ -81,6 +106,79 @@ def expm4(a, out, w1, w2):
 
 
 @njit(cache=True, error_model="numpy")
+def _band_gap(theta, h, s0, d0, s1, d1, p):
+    """h(y) = g + eta on the dense output at theta (0 on the printed torque jump)."""
+    x = hermite(theta, h, s0[0], d0[0], s1[0], d1[0])
+    phi = hermite(theta, h, s0[2], d0[2], s1[2], d1[2])
+    return x - p[P_S_0] * math.sin(p[P_N_B] * phi) + p[P_ETA]
+
+
+@njit(cache=True, error_model="numpy")
+def band_crossing(lo, h, s0, d0, s1, d1, p):
+    """theta in (lo, 1) where the step's dense output crosses g = -eta, by bisection to round-off
+    (-1: none, one crossing per step assumed — the step cap keeps steps far shorter than a
+    bounce; or the continuous transition, whose field does not jump)."""
+    if p[P_CONTINUOUS] != 0.0:
+        return -1.0
+    a = _band_gap(lo, h, s0, d0, s1, d1, p)
+    b = _band_gap(1.0, h, s0, d0, s1, d1, p)
+    if (a > 0.0) == (b > 0.0) or a == 0.0:
+        return -1.0
+    u, v = lo, 1.0
+    for _ in range(60):
+        m = 0.5 * (u + v)
+        if (_band_gap(m, h, s0, d0, s1, d1, p) > 0.0) == (a > 0.0):
+            u = m
+        else:
+            v = m
+    return 0.5 * (u + v)
+
+
+@njit(cache=True, error_model="numpy")
+def saltation(theta, h, s0, d0, s1, d1, p):
+    """(c, n0, n2) of the saltation matrix at the crossing theta: S = I + e_4 (c n0, 0, c n2, 0),
+    i.e. a perturbation's phi_dot gains c (n0 dx + n2 dphi); c = (f+ - f-)_4 / (n^T f-)."""
+    x_dot = hermite(theta, h, s0[1], d0[1], s1[1], d1[1])
+    phi = hermite(theta, h, s0[2], d0[2], s1[2], d1[2])
+    phi_dot = hermite(theta, h, s0[3], d0[3], s1[3], d1[3])
+    n2 = -p[P_S_0] * p[P_N_B] * math.cos(p[P_N_B] * phi)
+    g_dot = x_dot + n2 * phi_dot                   # n^T f (the same on both sides)
+    if g_dot == 0.0:
+        return 0.0, 1.0, n2
+    jump = p[P_K_C] * p[P_FRIC_ARM] * p[P_ETA] * friction(phi_dot, p[P_MU_E], p[P_MU_D],
+                                                           p[P_TAU], p[P_EPS])
+    # entering the band (g_dot > 0) the torque rises by ``jump``: phi_ddot falls by jump / I_t
+    d4 = -jump * p[P_INV_I_T] if g_dot > 0.0 else jump * p[P_INV_I_T]
+    return d4 / g_dot, 1.0, n2
+
+
+@njit(cache=True, error_model="numpy")
+def _magnus(ua, ub, t0, h, s0, d0, s1, d1, p, work):
+    """exp(Omega) over theta in [ua, ub] of the step into work[3] (the Magnus step of
+    :func:`tangent`); work[0..2], work[4..5] are scratch."""
+    a1, a2, om, ex, w1, w2 = work[0], work[1], work[2], work[3], work[4], work[5]
+    dt = (ub - ua) * h
+    c1, c2 = ua + (ub - ua) * (0.5 - SQRT3_6), ua + (ub - ua) * (0.5 + SQRT3_6)
+    _jacobian_at(c1, t0 + c1 * h, h, s0, d0, s1, d1, p, a1)
+    _jacobian_at(c2, t0 + c2 * h, h, s0, d0, s1, d1, p, a2)
+    _matmul(a2, a1, w1)
+    _matmul(a1, a2, w2)
+    for i in range(4):
+        for j in range(4):
+            om[i, j] = 0.5 * dt * (a1[i, j] + a2[i, j]) + SQRT3_12 * dt * dt * (w1[i, j] - w2[i, j])
+    expm4(om, ex, w1, w2)
+
+
+@njit(cache=True, error_model="numpy")
+def _apply(ex, v):
+    n0 = ex[0, 0] * v[0] + ex[0, 1] * v[1] + ex[0, 2] * v[2] + ex[0, 3] * v[3]
+    n1 = ex[1, 0] * v[0] + ex[1, 1] * v[1] + ex[1, 2] * v[2] + ex[1, 3] * v[3]
+    n2 = ex[2, 0] * v[0] + ex[2, 1] * v[1] + ex[2, 2] * v[2] + ex[2, 3] * v[3]
+    n3 = ex[3, 0] * v[0] + ex[3, 1] * v[1] + ex[3, 2] * v[2] + ex[3, 3] * v[3]
+    v[0], v[1], v[2], v[3] = n0, n1, n2, n3
+
+
+@njit(cache=True, error_model="numpy")
 def tangent(t0, h, s0, d0, s1, d1, p, t_transient, t_end, delta, blocks, work, obs):
     """Carry the tangent vector ``delta`` over the window part of the step [t0, t0 + h].
 
@@ -99,26 +197,24 @@ def tangent(t0, h, s0, d0, s1, d1, p, t_transient, t_end, delta, blocks, work, o
     dt = t1 - ta
     if dt <= 0.0:
         return
-    a1, a2, om, ex, w1, w2 = work[0], work[1], work[2], work[3], work[4], work[5]
     sc = work[6, 0]
     ua = (ta - t0) / h
-    tau1 = ta + (0.5 - SQRT3_6) * dt
-    tau2 = ta + (0.5 + SQRT3_6) * dt
-    _jacobian_at(ua + (1.0 - ua) * (0.5 - SQRT3_6), tau1, h, s0, d0, s1, d1, p, a1)
-    _jacobian_at(ua + (1.0 - ua) * (0.5 + SQRT3_6), tau2, h, s0, d0, s1, d1, p, a2)
-    _matmul(a2, a1, w1)
-    _matmul(a1, a2, w2)
-    for i in range(4):
-        for j in range(4):
-            om[i, j] = 0.5 * dt * (a1[i, j] + a2[i, j]) + SQRT3_12 * dt * dt * (w1[i, j] - w2[i, j])
-    expm4(om, ex, w1, w2)
-    n0 = ex[0, 0] * delta[0] + ex[0, 1] * delta[1] + ex[0, 2] * delta[2] + ex[0, 3] * delta[3]
-    n1 = ex[1, 0] * delta[0] + ex[1, 1] * delta[1] + ex[1, 2] * delta[2] + ex[1, 3] * delta[3]
-    n2 = ex[2, 0] * delta[0] + ex[2, 1] * delta[1] + ex[2, 2] * delta[2] + ex[2, 3] * delta[3]
-    n3 = ex[3, 0] * delta[0] + ex[3, 1] * delta[1] + ex[3, 2] * delta[2] + ex[3, 3] * delta[3]
-    norm = math.sqrt((n0 / sc[0]) ** 2 + (n1 / sc[1]) ** 2 + (n2 / sc[2]) ** 2 + (n3 / sc[3]) ** 2)
+    uc = band_crossing(ua, h, s0, d0, s1, d1, p)
+    if uc < 0.0:
+        _magnus(ua, 1.0, t0, h, s0, d0, s1, d1, p, work)
+        _apply(work[3], delta)
+    else:                      # split at the torque jump, the saltation matrix between
+        _magnus(ua, uc, t0, h, s0, d0, s1, d1, p, work)
+        _apply(work[3], delta)
+        c, n0, n2 = saltation(uc, h, s0, d0, s1, d1, p)
+        delta[3] += c * (n0 * delta[0] + n2 * delta[2])
+        _magnus(uc, 1.0, t0, h, s0, d0, s1, d1, p, work)
+        _apply(work[3], delta)
+    norm = math.sqrt((delta[0] / sc[0]) ** 2 + (delta[1] / sc[1]) ** 2
+                     + (delta[2] / sc[2]) ** 2 + (delta[3] / sc[3]) ** 2)
     growth = math.log(norm)
-    delta[0], delta[1], delta[2], delta[3] = n0 / norm, n1 / norm, n2 / norm, n3 / norm
+    delta[0], delta[1], delta[2], delta[3] = (delta[0] / norm, delta[1] / norm,
+                                              delta[2] / norm, delta[3] / norm)
     obs[O_LYAP_SUM] += growth
     nb = blocks.shape[0]
     k = int((0.5 * (ta + t1) - t_transient) / (t_end - t_transient) * nb)
@@ -128,18 +224,22 @@ def tangent(t0, h, s0, d0, s1, d1, p, t_transient, t_end, delta, blocks, work, o
 @njit(cache=True, error_model="numpy")
 def fundamental_step(t0, h, s0, d0, s1, d1, p, fund, work):
     """fund <- exp(Omega) fund over the accepted step [t0, t0 + h]: the 4th-order Magnus step of
-    :func:`tangent` on the whole 4x4 fundamental matrix, without renormalisation.
+    :func:`tangent` on the whole 4x4 fundamental matrix, without renormalisation, with the
+    saltation matrix where the step crosses the printed torque jump (module docstring).
     ``work``: float64[7, 4, 4] scratch."""
-    a1, a2, om, ex, w1, w2, prod = work[0], work[1], work[2], work[3], work[4], work[5], work[6]
-    _jacobian_at(0.5 - SQRT3_6, t0 + (0.5 - SQRT3_6) * h, h, s0, d0, s1, d1, p, a1)
-    _jacobian_at(0.5 + SQRT3_6, t0 + (0.5 + SQRT3_6) * h, h, s0, d0, s1, d1, p, a2)
-    _matmul(a2, a1, w1)
-    _matmul(a1, a2, w2)
-    for i in range(4):
-        for j in range(4):
-            om[i, j] = 0.5 * h * (a1[i, j] + a2[i, j]) + SQRT3_12 * h * h * (w1[i, j] - w2[i, j])
-    expm4(om, ex, w1, w2)
-    _matmul(ex, fund, prod)
+    prod = work[6]
+    uc = band_crossing(0.0, h, s0, d0, s1, d1, p)
+    _magnus(0.0, 1.0 if uc < 0.0 else uc, t0, h, s0, d0, s1, d1, p, work)
+    _matmul(work[3], fund, prod)
     for i in range(4):
         for j in range(4):
             fund[i, j] = prod[i, j]
+    if uc >= 0.0:              # the saltation matrix at the torque jump, then the rest
+        c, n0, n2 = saltation(uc, h, s0, d0, s1, d1, p)
+        for j in range(4):
+            fund[3, j] += c * (n0 * fund[0, j] + n2 * fund[2, j])
+        _magnus(uc, 1.0, t0, h, s0, d0, s1, d1, p, work)
+        _matmul(work[3], fund, prod)
+        for i in range(4):
+            for j in range(4):
+                fund[i, j] = prod[i, j]

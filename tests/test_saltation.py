@@ -1,0 +1,54 @@
+"""The saltation matrix at the printed torque jump (drillsweep.kernel.tangent): the return map's
+Jacobian against central finite differences of the return map, on a bouncing in-contact orbit
+at 4000 m (5000 lbf, 150 RPM) whose gap crosses g = -eta every lobe passage. With the paper's
+eta = 1 um the torque jump k_c (2/3 r_h) eta f is too small to matter (below 1e-5 of the scaled
+Jacobian); with eta = 0.1 mm the Jacobian without the saltation term is off by 1.3e-3 (measured
+before it was added), with it by about 1e-5."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from drillsweep import periodic as PO
+from drillsweep.simulate import resolve, simulate
+
+LBF = 4.4482216152605
+RPM = 2.0 * math.pi / 60.0
+
+
+def jacobian_error(eta: float, transition: str = "printed") -> tuple[float, int]:
+    """|DP - FD| / |FD| (scaled) at the last lobe passage of a 600 s run, and the crossings of
+    g = -eta in the return (counted on the jump of DP's phi_dot row: see below)."""
+    p, s = resolve("frequency-sweep", None, F_b=5000.0 * LBF, omega_mr=150.0 * RPM, l_dp=4000.0,
+                   eta=eta, transition=transition)
+    s = s.replace(t_end=600.0, transient=500.0, classify=True, rtol=1e-10, atol=1e-12)
+    run = simulate(p, settings=s, tangent=False)
+    u = np.asarray(run.sections[-1, 1:], dtype=float)
+    # the return map at a tighter tolerance: its differences' noise (rtol / step) is then 1e-7
+    prob = PO.Problem(p, s.replace(rtol=1e-11, atol=1e-13))
+    J = prob.evaluate(u, 1, True).jacobian
+    F = np.empty((4, 4))
+    for j in range(4):
+        d = 1e-4 * prob.scales[j]
+        up, dn = u.copy(), u.copy()
+        up[j] += d
+        dn[j] -= d
+        F[:, j] = (prob.evaluate(up, 1, False).point - prob.evaluate(dn, 1, False).point) / (2 * d)
+    sc = prob.scales
+    Js, Fs = J * sc[None, :] / sc[:, None], F * sc[None, :] / sc[:, None]
+    return float(np.linalg.norm(Js - Fs) / np.linalg.norm(Fs)), int(run.n_contact_losses)
+
+
+def test_the_return_maps_jacobian_takes_the_torque_jump():
+    err, losses = jacobian_error(1e-4)
+    assert losses > 0                    # the window crosses the band edge
+    assert err < 1e-4, err
+
+
+@pytest.mark.parametrize("eta, transition", [(1e-6, "printed"), (1e-4, "continuous")])
+def test_without_a_jump_worth_the_name_the_jacobian_agrees_too(eta, transition):
+    err, _ = jacobian_error(eta, transition)
+    assert err < 1e-4, err
