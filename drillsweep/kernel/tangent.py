@@ -153,14 +153,16 @@ def saltation(theta, h, s0, d0, s1, d1, p):
 
 
 @njit(cache=True, error_model="numpy")
-def _magnus(ua, ub, t0, h, s0, d0, s1, d1, p, work):
-    """exp(Omega) over theta in [ua, ub] of the step into work[3] (the Magnus step of
-    :func:`tangent`); work[0..2], work[4..5] are scratch."""
+def _magnus(ua, ub, ta, dt, h, s0, d0, s1, d1, p, work):
+    """exp(Omega) over theta in [ua, ub] of the step, i.e. the times [ta, ta + dt], into work[3]
+    (the Magnus step of :func:`tangent`); work[0..2], work[4..5] are scratch. (Times and
+    thetas are passed both so that a step without a crossing computes exactly what it did
+    before the saltation was added, bit for bit.)"""
     a1, a2, om, ex, w1, w2 = work[0], work[1], work[2], work[3], work[4], work[5]
-    dt = (ub - ua) * h
-    c1, c2 = ua + (ub - ua) * (0.5 - SQRT3_6), ua + (ub - ua) * (0.5 + SQRT3_6)
-    _jacobian_at(c1, t0 + c1 * h, h, s0, d0, s1, d1, p, a1)
-    _jacobian_at(c2, t0 + c2 * h, h, s0, d0, s1, d1, p, a2)
+    _jacobian_at(ua + (ub - ua) * (0.5 - SQRT3_6), ta + (0.5 - SQRT3_6) * dt, h, s0, d0, s1, d1,
+                 p, a1)
+    _jacobian_at(ua + (ub - ua) * (0.5 + SQRT3_6), ta + (0.5 + SQRT3_6) * dt, h, s0, d0, s1, d1,
+                 p, a2)
     _matmul(a2, a1, w1)
     _matmul(a1, a2, w2)
     for i in range(4):
@@ -201,14 +203,15 @@ def tangent(t0, h, s0, d0, s1, d1, p, t_transient, t_end, delta, blocks, work, o
     ua = (ta - t0) / h
     uc = band_crossing(ua, h, s0, d0, s1, d1, p)
     if uc < 0.0:
-        _magnus(ua, 1.0, t0, h, s0, d0, s1, d1, p, work)
+        _magnus(ua, 1.0, ta, dt, h, s0, d0, s1, d1, p, work)
         _apply(work[3], delta)
     else:                      # split at the torque jump, the saltation matrix between
-        _magnus(ua, uc, t0, h, s0, d0, s1, d1, p, work)
+        tc = t0 + uc * h
+        _magnus(ua, uc, ta, tc - ta, h, s0, d0, s1, d1, p, work)
         _apply(work[3], delta)
         c, n0, n2 = saltation(uc, h, s0, d0, s1, d1, p)
         delta[3] += c * (n0 * delta[0] + n2 * delta[2])
-        _magnus(uc, 1.0, t0, h, s0, d0, s1, d1, p, work)
+        _magnus(uc, 1.0, tc, t1 - tc, h, s0, d0, s1, d1, p, work)
         _apply(work[3], delta)
     norm = math.sqrt((delta[0] / sc[0]) ** 2 + (delta[1] / sc[1]) ** 2
                      + (delta[2] / sc[2]) ** 2 + (delta[3] / sc[3]) ** 2)
@@ -229,7 +232,8 @@ def fundamental_step(t0, h, s0, d0, s1, d1, p, fund, work):
     ``work``: float64[7, 4, 4] scratch."""
     prod = work[6]
     uc = band_crossing(0.0, h, s0, d0, s1, d1, p)
-    _magnus(0.0, 1.0 if uc < 0.0 else uc, t0, h, s0, d0, s1, d1, p, work)
+    _magnus(0.0, 1.0 if uc < 0.0 else uc, t0, h if uc < 0.0 else uc * h, h, s0, d0, s1, d1, p,
+            work)
     _matmul(work[3], fund, prod)
     for i in range(4):
         for j in range(4):
@@ -238,7 +242,7 @@ def fundamental_step(t0, h, s0, d0, s1, d1, p, fund, work):
         c, n0, n2 = saltation(uc, h, s0, d0, s1, d1, p)
         for j in range(4):
             fund[3, j] += c * (n0 * fund[0, j] + n2 * fund[2, j])
-        _magnus(uc, 1.0, t0, h, s0, d0, s1, d1, p, work)
+        _magnus(uc, 1.0, t0 + uc * h, (1.0 - uc) * h, h, s0, d0, s1, d1, p, work)
         _matmul(work[3], fund, prod)
         for i in range(4):
             for j in range(4):
