@@ -52,3 +52,19 @@ def test_the_return_maps_jacobian_takes_the_torque_jump():
 def test_without_a_jump_worth_the_name_the_jacobian_agrees_too(eta, transition):
     err, _ = jacobian_error(eta, transition)
     assert err < 1e-4, err
+
+
+def test_the_tangent_exponent_agrees_with_two_trajectories_on_a_bouncing_point():
+    """The bit-bounce preset (printed transition, chaotic, the gap crossing g = -eta about once a
+    second): the tangent exponent with the saltation against the two-trajectory one, which needs
+    no Jacobian, within three combined standard errors (measured: 0.42 +- 0.11 and 0.38 +- 0.09
+    1/s). A consistency check: at the paper's eta the saltation term is too small to move the
+    exponent (test above)."""
+    from drillsweep.lyapunov import two_trajectory
+
+    kw = dict(t_end=300.0, transient=200.0, rtol=1e-10, atol=1e-12)
+    r = simulate("bit-bounce", classify=True, **kw)
+    two = two_trajectory("bit-bounce", **kw)
+    assert r.bit_bounce and r.n_contact_losses > 50
+    assert r.attractor.kind == "chaotic" and two.value > 0.1
+    assert abs(r.lyapunov - two.value) < 3.0 * math.hypot(r.attractor.lyapunov_stderr, two.stderr)
