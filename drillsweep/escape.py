@@ -104,6 +104,16 @@ def piece_ends(piece: float, t_max: float) -> np.ndarray:
     return np.minimum(piece * np.arange(1, n + 1), t_max)
 
 
+def piece_plan(settings: Settings, piece: float, t_max: float
+               ) -> tuple[list[float], list[tuple[Settings, bool]]]:
+    """The piece ends (:func:`piece_ends`) and the plan of :func:`drillsweep.decide.run_pieces`
+    that reaches them (``settings`` with each piece's length, no tangent): an escape member's
+    and a mapped start's (drillsweep.mapper)."""
+    ends = [float(end) for end in piece_ends(piece, t_max)]
+    return ends, [(settings.replace(t_end=end - prev), False)
+                  for prev, end in zip([0.0, *ends[:-1]], ends)]
+
+
 @dataclass(frozen=True)
 class MemberRun:
     """Runs one member in pieces until it leaves or reaches ``t_max`` (what each escape point
@@ -121,9 +131,7 @@ class MemberRun:
         from .sweep import point_record
 
         y0 = np.array(state, dtype=np.float64)
-        ends = [float(end) for end in piece_ends(self.piece, self.t_max)]
-        plan = [(settings.replace(t_end=end - prev), False)
-                for prev, end in zip([0.0, *ends[:-1]], ends)]
+        ends, plan = piece_plan(settings, self.piece, self.t_max)
         pieces, t, escaped = [], 0.0, 0
         for end, p in zip(ends, run_pieces(params, plan, y0, phi_mr0)):
             pieces.append(p)
@@ -393,5 +401,6 @@ def escape_line(summary: dict) -> str:
 
 
 __all__ = ["ESCAPE", "OBSERVABLES", "EscapeSpec", "EscapeStats", "Leave", "MemberRun",
-           "analyse", "build_escape", "escape_line", "parse_leave", "piece_ends", "state_at",
+           "analyse", "build_escape", "escape_line", "parse_leave", "piece_ends", "piece_plan",
+           "state_at",
            "statistics", "stats_text", "survival"]

@@ -283,7 +283,7 @@ class MapRun:
     def __call__(self, params: Params, settings: Settings, state: np.ndarray, phi_mr0: float
                  ) -> dict[str, object]:
         from .decide import run_pieces, stitch
-        from .escape import piece_ends
+        from .escape import piece_plan
         from .params import derive
         from .sweep import point_record
 
@@ -291,8 +291,7 @@ class MapRun:
         keep = math.ceil(self.m.piece * PASSAGE_MARGIN * c.n_b * c.omega_mr / (2.0 * math.pi))
         base = settings.replace(transient=0.0, classify=True, horizon="fixed", shoot=False,
                                 max_sections=max(settings.max_sections, keep))
-        ends = [float(e) for e in piece_ends(self.m.piece, self.m.t_max)]
-        plan = [(base.replace(t_end=e - p), False) for p, e in zip([0.0, *ends[:-1]], ends)]
+        ends, plan = piece_plan(base, self.m.piece, self.m.t_max)
         tracker = Tracker(self.m, *self.atlas(params), home=self.home)
         widths = cell_widths(params, self.m.cell)
         y0 = np.array(state, dtype=np.float64)
