@@ -171,26 +171,17 @@ def continued(r: Records, shape: tuple[int, int]) -> tuple[Catalogue, np.ndarray
     or two and comes back keeps its number. Returns the global catalogue (labels per point, a
     representative per attractor: its first point) and the fractions,
     float[n_parameter, n_attractors]."""
+    from .mapper import number_along
+
     n_par, n_smp = shape
     labels = np.full(n_par * n_smp, -1, dtype=np.int64)
     reps: list[int] = []
     latest: dict[int, int] = {}            # global id -> its latest representative
     for i in range(n_par):
         local = catalogue(r, np.arange(i * n_smp, (i + 1) * n_smp))
-        pairs = sorted((distance(r, last, rep), gid, e)
-                       for e, rep in enumerate(local.representatives)
-                       for gid, last in latest.items())
-        assign: dict[int, int] = {}
-        taken: set[int] = set()
-        for d, gid, e in pairs:
-            if d <= 1.0 and e not in assign and gid not in taken:
-                assign[e] = gid
-                taken.add(gid)
-        for e, rep in enumerate(local.representatives):
-            if e not in assign:
-                assign[e] = len(reps)
-                reps.append(rep)
-            latest[assign[e]] = rep
+        assign = number_along(latest, local.representatives, lambda a, b: distance(r, a, b),
+                              1.0, len(reps))
+        reps += [rep for e, rep in enumerate(local.representatives) if assign[e] >= len(reps)]
         mine = local.labels[i * n_smp:(i + 1) * n_smp]
         labels[i * n_smp:(i + 1) * n_smp] = [assign[e] if e >= 0 else -1 for e in mine]
     cat = Catalogue(labels, reps)

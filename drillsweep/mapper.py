@@ -581,6 +581,32 @@ def entry_distance(a: _Entry, b: _Entry, widths: np.ndarray) -> float:
     return set_distance(a.cloud, b.cloud, widths)
 
 
+def number_along(latest: dict, local: list, distance, limit: float, n_known: int
+                 ) -> dict[int, int]:
+    """The global number of each of one parameter value's ``local`` attractors: matched to the
+    latest occurrence of every attractor numbered so far (``latest``: number -> occurrence),
+    closest first by ``distance(occurrence, attractor)`` and each at most once, within
+    ``limit``; one not matched gets the next number from ``n_known`` on. ``latest`` is updated
+    to this value's occurrences. (An attractor absent for a value or two keeps its number.) The
+    numbering of mapped grids (:func:`mapped_catalogue`) and of fixed-horizon fractions
+    (drillsweep.catalogue.continued), each with its own distance."""
+    pairs = sorted((distance(last, e), gid, j) for j, e in enumerate(local)
+                   for gid, last in latest.items())
+    assign: dict[int, int] = {}
+    taken: set[int] = set()
+    for d, gid, j in pairs:
+        if d <= limit and j not in assign and gid not in taken:
+            assign[j] = gid
+            taken.add(gid)
+    for j in range(len(local)):
+        if j not in assign:
+            assign[j] = n_known
+            n_known += 1
+    for j, e in enumerate(local):
+        latest[assign[j]] = e
+    return assign
+
+
 def mapped_catalogue(f, r) -> Mapped:
     """Labels (per point), entries, fractions, per value the catalogue number of each of its
     local entries (its atlas attractors first), and the catalogue number of every escape member
@@ -608,18 +634,9 @@ def mapped_catalogue(f, r) -> Mapped:
         escapes = [(key, sec) for key, (value, sec) in new_escapes.items() if value == i]
         entries, local, found = _row_entries(r, atlases[i], mapped, pts, widths, hits,
                                              [sec for _, sec in escapes])
-        pairs = sorted((entry_distance(last, e, widths), gid, j)
-                       for j, e in enumerate(entries) for gid, last in latest.items())
-        assign: dict[int, int] = {}
-        taken: set[int] = set()
-        for d, gid, j in pairs:
-            if d <= MATCH_CELLS and j not in assign and gid not in taken:
-                assign[j], _ = gid, taken.add(gid)
-        for j, e in enumerate(entries):
-            if j not in assign:
-                assign[j] = len(glob)
-                glob.append(e)
-            latest[assign[j]] = e
+        assign = number_along(latest, entries, lambda a, b: entry_distance(a, b, widths),
+                              MATCH_CELLS, len(glob))
+        glob += [e for j, e in enumerate(entries) if assign[j] >= len(glob)]
         lab = np.array([assign[v] if v >= 0 else v for v in local], dtype=np.int64)
         labels[pts] = lab
         fractions.append(lab)
