@@ -209,6 +209,17 @@ class GridSpec:
         return self.axes[0].target if self.kind == FRACTIONS else None
 
     @property
+    def rows(self) -> tuple[int, int]:
+        """(rows, points per row) as a mapper sees the grid: one row per parameter value of a
+        fractions grid, one row of all its starts for basins (one atlas per row)."""
+        n0, n1 = self.shape
+        return (n0, n1) if self.along is not None else (1, n0 * n1)
+
+    def row_params(self, i: int) -> Params:
+        """The parameters of row i (:attr:`rows`)."""
+        return self.point_params(self.group, i * self.rows[1])
+
+    @property
     def group(self) -> str:
         return self.kind
 

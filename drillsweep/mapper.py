@@ -401,11 +401,10 @@ def learn(spec, backend) -> list[list[Attractor]]:
     start is, and the atlas is built in learn order."""
     from .sweep import run_point
 
-    n0, n1 = spec.shape
-    rows, per_row = (range(n0), n1) if spec.along is not None else ([0], n0 * n1)
+    n_rows, per_row = spec.rows
     runner = MapRun(spec.mapper, spec.along, (), learning=True)
     wave = []
-    for i in rows:
+    for i in range(n_rows):
         for j in learn_points(per_row, spec.mapper.learn):
             k = i * per_row + j
             wave.append(((i, k), (spec.point_params(spec.group, k), spec.settings,
@@ -418,7 +417,7 @@ def learn(spec, backend) -> list[list[Attractor]]:
             for key, rec in backend.map(wave):
                 records[key] = rec
     atlases = [build_atlas([(k, records[(i, k)]) for (ii, k) in sorted(records) if ii == i])
-               for i in rows]
+               for i in range(n_rows)]
     return atlases, float(sum(rec["t_simulated"] for _, rec in sorted(records.items())))
 
 
@@ -457,16 +456,14 @@ def with_atlas(spec, writer, backend, quiet: bool = False):
     f = writer.f
     if has_atlas(f):
         return attach(spec, read_atlases(f))
-    n0, n1 = spec.shape
-    per_row = n1 if spec.along is not None else n0 * n1
+    n_rows, per_row = spec.rows
     pts = learn_points(per_row, spec.mapper.learn)
     if not quiet:
-        rows = f" at each of {n0} values" if spec.along is not None else ""
+        rows = f" at each of {n_rows} values" if spec.along is not None else ""
         print(f"learning the atlas from {len(pts)} starts{rows}", file=sys.stderr)
     with _Interrupts():
         atlases, simulated = learn(spec, backend)
-    widths = [cell_widths(spec.point_params(spec.group, i * per_row), spec.mapper.cell)
-              for i in range(len(atlases))]
+    widths = [cell_widths(spec.row_params(i), spec.mapper.cell) for i in range(n_rows)]
     write_atlas(f, atlases, spec.mapper.to_dict(), pts, np.array(widths), simulated)
     return attach(spec, atlases)
 

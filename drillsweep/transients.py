@@ -90,11 +90,6 @@ def member_runner(spec, i: int, e: int):
     return MapRun(m, spec.along, ((value, cells, spreads),), home=home)
 
 
-def _params(spec, i: int):
-    n0, n1 = spec.shape
-    return spec.point_params(spec.group, i * n1 if spec.along is not None else 0)
-
-
 def run(spec, writer, backend, quiet: bool = False) -> None:
     """Run the members not yet done into the file's ``transients`` group (created here)."""
     import sys
@@ -117,7 +112,7 @@ def run(spec, writer, backend, quiet: bool = False) -> None:
                 continue
             state = np.array(rec["placed_state"], dtype=np.float64)
             state[0] += (k + 1) * spec.escape.spread
-            wave.append(((r, k), (_params(spec, i), spec.settings, state,
+            wave.append(((r, k), (spec.row_params(i), spec.settings, state,
                                   float(rec["placed_phi_mr"]), runner)))
     if not wave:
         return
