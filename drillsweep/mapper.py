@@ -10,7 +10,8 @@ takes several times longer to recur). A start is run in pieces (:class:`MapRun`)
 passages are followed one by one (:class:`Tracker`):
 
 * **known attractor**: :data:`HITS` consecutive passages in the cells of one attractor of the
-  atlas label the start with it, and its run stops (the early stop);
+  atlas, visiting about as many distinct cells as it does (its *spread*, :class:`Tracker`),
+  label the start with it, and its run stops (the early stop);
 * **new attractor**: :data:`RECURRENCES` consecutive passages in cells the start itself has
   visited before declare that it has found an attractor; it then runs :data:`LOCATE` passages
   more, whose cells are the attractor's. A locate window of which less than
@@ -27,11 +28,14 @@ wherever the points run. **Learn**: :data:`LEARN` starts spread evenly over the 
 of the parameter, for ``fractions``) are mapped with an empty atlas; the cells of the attractors
 they locate make the **atlas**, in learn order, an attractor that shares at least
 :data:`MERGE_SHARE` of its cells (of the smaller set) with one before it being the same one found
-twice (merged, not an error: the second failure mode). **Map**: every start is then mapped
-against the frozen atlas; a start that finds an attractor the atlas lacks is labelled *new* and
-keeps its last passages; the catalogue (:func:`labels`) joins a new one to the atlas attractor
-whose cells hold at least half its passages, else to the first new one whose passages share
-:data:`MERGE_SHARE` of their cells, else opens an entry. Crossings that graze (phi_dot -> 0+,
+twice (merged, not an error: the second failure mode) when their spreads are alike too
+(:func:`alike`). **Map**: every start is then mapped against the frozen atlas; a start that
+finds an attractor the atlas lacks is labelled *new* and keeps its last passages; the catalogue
+(:func:`mapped_catalogue`) joins a new one to the atlas attractor whose cells hold
+:data:`JOIN_SHARE` of its passages (spreads alike), else to the first new one it is
+:func:`alike`, else to the entry within :data:`JOIN_CELLS` of it (:func:`set_distance`), else
+opens an entry; escape members that found an attractor the atlas lacks are placed the same way
+(drillsweep.transients). Crossings that graze (phi_dot -> 0+,
 where the section is ill-conditioned) fall in the cells of the lowest phi_dot row and need no
 special case: they are passages of the attractor like the others.
 
@@ -52,7 +56,7 @@ import numpy as np
 
 from .errors import InputError
 from .params import Params
-from .settings import Settings
+from .settings import FINAL_WINDOW, Settings
 
 #: Cell size in units of the section scales (x: s_0, x_dot: s_0 n_b omega_mr, phi_dot:
 #: omega_mr / 10). Measured at 2690 m (5000 lbf): the small chaotic state fills 181 cells, the
@@ -83,7 +87,6 @@ T_MAX = 3000.0
 PASSAGE_MARGIN = 3.0
 #: Labels of a start that reached no atlas attractor.
 NEW, STUCK, UNMAPPED, FAILED = -2, -3, -4, -5
-OUTCOMES = {NEW: "new", STUCK: "stuck", UNMAPPED: "unmapped", FAILED: "failed"}
 #: Cell keys pack three cell indices of |index| < 2**20 into one int64.
 _OFF = 1 << 20
 _SPAN = 1 << 21
@@ -301,25 +304,21 @@ class MapRun:
             if not p.ok:
                 tracker.label = FAILED
                 break
+            t = end
             sec = np.asarray(p.sections, dtype=np.float64)
             if sec.shape[0] == 0:
                 if p.stick_fraction >= 1.0:
                     tracker.label, at = STUCK, end
-                    t = end
                     break
             else:
                 times += (sec[:, 0] + end - p.settings.t_end).tolist()
                 tracker.feed(cell_keys(sec[:, 1:], widths))
                 if tracker.label is not None:
                     at = float(times[tracker.streak_first])
-                    t = end
                     break
-            t = end
         placed = pieces[-1].handover() if pieces[-1].ok else (y0, phi_mr0)
         if self.learning and tracker.label == NEW:
             # the attractor's own window, with the exponent: its class, flags and extrema
-            from .decide import FINAL_WINDOW
-
             state, phi = placed
             window = base.replace(t_end=FINAL_WINDOW, max_sections=max(
                 base.max_sections, math.ceil(FINAL_WINDOW / self.m.piece * keep)))
@@ -394,13 +393,11 @@ def atlas_cells(atlas: list[Attractor]) -> tuple[tuple, tuple]:
 
 # --- the learn stage ------------------------------------------------------------------------------
 
-def learn(spec, backend) -> list[list[Attractor]]:
+def learn(spec, backend) -> tuple[list[list[Attractor]], float]:
     """Map the learn starts of ``spec`` (a basins or fractions GridSpec with a mapper) with an
     empty atlas on ``backend`` and build one atlas per value of the parameter (one for basins);
     returns them and the seconds the learn starts simulated. A pure function of the spec: each
     start is, and the atlas is built in learn order."""
-    from .sweep import run_point
-
     n_rows, per_row = spec.rows
     runner = MapRun(spec.mapper, spec.along, (), learning=True)
     wave = []
@@ -409,13 +406,8 @@ def learn(spec, backend) -> list[list[Attractor]]:
             k = i * per_row + j
             wave.append(((i, k), (spec.point_params(spec.group, k), spec.settings,
                                   *spec.start_state(spec.group, k), runner)))
-    records: dict[tuple[int, int], dict] = {}
-    if backend is None:
-        records = {key: run_point(*args) for key, args in wave}
-    else:
-        with backend:
-            for key, rec in backend.map(wave):
-                records[key] = rec
+    with backend:
+        records = dict(backend.map(wave))
     atlases = [build_atlas([(k, records[(i, k)]) for (ii, k) in sorted(records) if ii == i])
                for i in range(n_rows)]
     return atlases, float(sum(rec["t_simulated"] for _, rec in sorted(records.items())))
@@ -527,13 +519,13 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
                   else 0.0 for a in atlas]
         if inside and max(inside) >= JOIN_SHARE:
             return int(np.argmax(inside))
-        # (the distance is the larger mean of the two ways: a small orbit inside a chaotic
-        # state's cloud is near it one way and far the other)
-        near = [(set_distance(cloud, entries[e].cloud, widths), e) for e in range(len(atlas))]
-        near += [(set_distance(cloud, entries[e].cloud, widths), e) for e, _, _ in new_entries]
         for e, first, first_sp in new_entries:
             if alike(first, first_sp, keys, sp):
                 return e
+        # (the distance is the larger mean of the two ways: a small orbit inside a chaotic
+        # state's cloud is near it one way and far the other)
+        near = [(set_distance(cloud, entries[e].cloud, widths), e)
+                for e in [*range(len(atlas)), *(e for e, _, _ in new_entries)]]
         if near and min(near)[0] <= JOIN_CELLS:
             return min(near)[1]
         new_entries.append((len(entries), keys, sp))

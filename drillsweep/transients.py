@@ -6,11 +6,13 @@ A mapped start is labelled with the first attractor of the atlas it settles on
 random time (the small state at 2690 m lives about 3.8e3 s; docs/REPRODUCTION.md). So after the
 atlas is learnt, every atlas attractor whose learn window is ``chaotic`` gets an escape
 ensemble, as the ``escape`` command measures one (:mod:`drillsweep.escape`): ``members`` starts
-on the state where its learn window ended, member k (1-based) with x shifted by k ``spread``,
-each mapped against the *other* attractors of the atlas (:class:`drillsweep.mapper.MapRun`
-without its own cells and without recurrences): it has left when :data:`drillsweep.mapper.HITS`
-consecutive passages fall in another attractor's cells (that attractor is its destination) or a
-piece sticks throughout; it is censored at ``t_max``. The escape rate, its 95 % interval and the
+on the state where the learn start's locate passages ended, member k (1-based) with x shifted
+by k ``spread``, each mapped against the *other* attractors of the atlas
+(:class:`drillsweep.mapper.MapRun` without its own cells, which are its home): it has left when
+:data:`drillsweep.mapper.HITS` consecutive passages fall in another attractor's cells (that
+attractor is its destination), when its own recurrences find an attractor the atlas lacks and
+that is not its home (its last passages then make a catalogue entry), or when a piece sticks
+throughout; it is censored at ``t_max``. The escape rate, its 95 % interval and the
 lifetime are :func:`drillsweep.escape.statistics` of those records; no escape over the span is a
 chaotic attractor (with the bound), an escape a chaotic transient.
 
@@ -78,8 +80,8 @@ def chaotic(spec) -> list[tuple[int, int]]:
 
 
 def member_runner(spec, i: int, e: int):
-    """The MapRun of a member of attractor e at value i: the atlas without e's cells, no
-    recurrences, the escape span."""
+    """The MapRun of a member of attractor e at value i: the atlas without e's cells, e as its
+    home (its recurrences there do not count as a new attractor), the escape span."""
     from .mapper import MapRun
 
     value, cells, spreads = spec.atlases[i]
@@ -126,9 +128,8 @@ def run(spec, writer, backend, quiet: bool = False) -> None:
 
 def outcome(rec: dict) -> tuple[int, float, int, float]:
     """(escaped, escape or censoring time, destination, time integrated) of a member's MapRun
-    record: it left
-    when it was labelled with another attractor or stuck; otherwise it is censored where its
-    run ended (t_max, or a failed piece)."""
+    record: it left when it was labelled with another atlas attractor, with one the atlas lacks
+    (NEW) or stuck; otherwise it is censored where its run ended (t_max, or a failed piece)."""
     from .mapper import NEW, STUCK
 
     m = int(rec["mapped"])
