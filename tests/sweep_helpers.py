@@ -154,3 +154,19 @@ def done_count(path: Path) -> int | None:
                            for g in json.loads(f.attrs["groups_json"])))
     except Exception:  # noqa: BLE001 - a file mid-creation or mid-write: just try again later
         return None
+
+
+def stop_after(monkeypatch, owner, name: str, n: int):
+    """Replace ``owner.name`` (a writer, or run_point) by one that runs n times and then raises
+    KeyboardInterrupt, as Ctrl-C between two calls does; returns the real one (to put back)."""
+    real, done = getattr(owner, name), []
+
+    def run_then_stop(*args):
+        if len(done) == n:
+            raise KeyboardInterrupt
+        out = real(*args)
+        done.append(1)
+        return out
+
+    monkeypatch.setattr(owner, name, run_then_stop)
+    return real

@@ -12,7 +12,7 @@ import math
 import h5py
 import numpy as np
 import pytest
-from sweep_helpers import assert_same_results, cli, cli_inproc
+from sweep_helpers import assert_same_results, cli, cli_inproc, stop_after
 
 from drillsweep.errors import InputError
 from drillsweep.escape import parse_leave, piece_ends, statistics, survival
@@ -188,15 +188,7 @@ def test_resume_after_a_partial_run_equals_an_uninterrupted_one(reference, tmp_p
                                                                  monkeypatch):
     from drillsweep.store import SweepFile
 
-    real, written = SweepFile.write_point, []
-
-    def write_then_stop(self, line, k, rec):
-        if len(written) == 2:
-            raise KeyboardInterrupt
-        real(self, line, k, rec)
-        written.append(k)
-
-    monkeypatch.setattr(SweepFile, "write_point", write_then_stop)
+    real = stop_after(monkeypatch, SweepFile, "write_point", 2)
     assert cli_inproc([*ENSEMBLE, "--jobs", "1", "--out", "r.h5"], tmp_path, monkeypatch) == 130
     with h5py.File(tmp_path / "r.h5", "r") as f:
         assert f["escape"]["done"][()].sum() == 2 and int(f.attrs["analysed"]) == 0

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from sweep_helpers import (
     assert_input_error, assert_same_results, cli, cli_inproc, expected_handover, read_group,
-    same_attrs,
+    same_attrs, stop_after,
 )
 
 from drillsweep import catalogue
@@ -216,15 +216,7 @@ def test_a_map_resumes_to_the_uninterrupted_file(files, tmp_path, monkeypatch):
     computes only the rest and gives the uninterrupted file."""
     from drillsweep import sweep
 
-    real, calls = sweep.run_point, []
-
-    def stop_after_four(*a):
-        if len(calls) == 4:
-            raise KeyboardInterrupt
-        calls.append(1)
-        return real(*a)
-
-    monkeypatch.setattr(sweep, "run_point", stop_after_four)
+    real = stop_after(monkeypatch, sweep, "run_point", 4)
     assert cli_inproc([*MAP, "--jobs", "1", "--out", "r.h5"], tmp_path, monkeypatch) == 130
     assert read_group(tmp_path / "r.h5", "map")["done"].sum() == 4
     monkeypatch.setattr(sweep, "run_point", real)

@@ -10,7 +10,7 @@ import json
 import h5py
 import numpy as np
 import pytest
-from sweep_helpers import assert_same_results, cli, cli_inproc
+from sweep_helpers import assert_same_results, cli, cli_inproc, stop_after
 
 from drillsweep import mapper as M
 
@@ -262,15 +262,7 @@ def test_resume_after_a_partial_run_reads_the_atlas_and_equals_the_whole(referen
     from drillsweep import mapper
     from drillsweep.store import SweepFile
 
-    real, written = SweepFile.write_point, []
-
-    def write_then_stop(self, line, k, rec):
-        if len(written) == 5:
-            raise KeyboardInterrupt
-        real(self, line, k, rec)
-        written.append(k)
-
-    monkeypatch.setattr(SweepFile, "write_point", write_then_stop)
+    real = stop_after(monkeypatch, SweepFile, "write_point", 5)
     assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "r.h5"], tmp_path, monkeypatch) == 130
     with h5py.File(tmp_path / "r.h5", "r") as f:
         assert f["basins"]["done"][()].sum() == 5 and int(f["atlas"].attrs["complete"]) == 1
@@ -344,15 +336,7 @@ def test_escape_members_killed_midway_are_resumed_to_the_same_file(reference, tm
                                                                     monkeypatch):
     from drillsweep.store import transients as store_transients
 
-    real, written = store_transients.write_member, []
-
-    def write_then_stop(f, r, k, *outcome):
-        if len(written) == 2:
-            raise KeyboardInterrupt
-        real(f, r, k, *outcome)
-        written.append(k)
-
-    monkeypatch.setattr(store_transients, "write_member", write_then_stop)
+    real = stop_after(monkeypatch, store_transients, "write_member", 2)
     assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "e.h5"], tmp_path, monkeypatch) == 130
     with h5py.File(tmp_path / "e.h5", "r") as f:
         assert f["transients"]["member_done"][()].sum() == 2 and f["basins"]["done"][()].sum() == 0
