@@ -94,7 +94,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
     print(f"drillsweep continue: {len(branch.values)} points in {field} from {start:g} to "
           f"{branch.values[-1]:g}, {n_special} special points; {branch.stop_reason}; "
           f"wrote {args.out}")
-    if not branch.reached:
+    if not (branch.reached or branch.closed):
         print(f"error: the branch stopped early: {branch.stop_reason}", file=sys.stderr)
         return EXIT_FAILED_POINTS
     return EXIT_OK
@@ -105,7 +105,7 @@ def _branch_attrs(branch, orbit, run, args) -> dict[str, object]:
     from .provenance import canonical_json
 
     return {"param": branch.param, "crossings": branch.crossings, "stop_reason": branch.stop_reason,
-            "reached": int(branch.reached), "scenario": args.scenario,
+            "reached": int(branch.reached), "closed": int(branch.closed), "scenario": args.scenario,
             "params_json": canonical_json(run.params.to_dict()),
             "settings_json": canonical_json(run.settings.to_dict()),
             "seed_json": canonical_json({"initial_state": list(run.initial_state),
@@ -118,12 +118,22 @@ def _branch_attrs(branch, orbit, run, args) -> dict[str, object]:
 
 
 def _progress(field: str):
+    from .periodic import SPECIAL_KINDS
+
+    shown = [0]
+
     def show(branch) -> None:
-        o = branch.orbits[-1]
-        mark = f" {branch.special[-1]}" if branch.special[-1] else ""
-        print(f"  {field} = {branch.values[-1]:.6g}: |mu|max {o.max_multiplier:.6f}, "
-              f"x [{1e3 * o.x_min:.4g}, {1e3 * o.x_max:.4g}] mm, "
-              f"{'stable' if o.stable else 'unstable'}{mark}", file=sys.stderr)
+        for k in range(shown[0], len(branch.values)):
+            o = branch.orbits[k]
+            mark = branch.special[k]
+            mark = (f" {mark} ({SPECIAL_KINDS.get(mark, mark)}"
+                    f"{', located' if branch.located[k] else ''})" if mark else "")
+            print(f"  {field} = {branch.values[k]:.8g}: |mu|max {o.max_multiplier:.6f}, "
+                  f"x [{1e3 * o.x_min:.4g}, {1e3 * o.x_max:.4g}] mm, "
+                  f"{'stable' if o.stable else 'unstable'}"
+                  f"{', sticks' if o.stick_slip else ''}{', bounces' if o.bit_bounce else ''}"
+                  f"{mark}", file=sys.stderr)
+        shown[0] = len(branch.values)
     return show
 
 
@@ -132,9 +142,12 @@ def add_commands(sub) -> None:
     p = sub.add_parser("continue", help="follow a periodic orbit in one parameter (pseudo-"
                                         "arclength continuation, with stability)",
                        description="Shoot the periodic orbit of a simulation at --from, then follow "
-                                   "it to --to, stable and unstable, marking folds (F), period "
-                                   "doublings (PD) and Neimark-Sacker points (NS). Exit 0 when it "
-                                   "reached --to, 3 when it stopped early (saved).")
+                                   "it to --to, stable and unstable, through stick phases and "
+                                   "contact loss, locating folds (F), period doublings (PD), "
+                                   "Neimark-Sacker points (NS), grazing of the contact band (G) "
+                                   "and stick onset (SO) as points of the branch. Exit 0 when it "
+                                   "reached --to or closed on itself (an isola), 3 when it "
+                                   "stopped early (saved).")
     add_model_options(p, None)
     add_integration_options(p)
     p.add_argument("--param", required=True, choices=tuple(PARAMS),

@@ -66,6 +66,7 @@ from .periodic import (
     _orbit,
     _shoot,
     minimal_period,
+    orbit_points,
 )
 from .settings import FINAL_WINDOW as _FINAL_WINDOW
 from .settings import Settings
@@ -164,17 +165,6 @@ class _Verdict:
     orbit: PeriodicOrbit | None = None
     distance: float = math.nan
     eta: float = math.nan
-
-
-def orbit_points(prob: Problem, orbit: PeriodicOrbit) -> np.ndarray:
-    """The orbit's p section points (p, 4), from its section point by single lobe passages."""
-    pts = [np.asarray(orbit.section_point, dtype=np.float64)]
-    for _ in range(orbit.crossings - 1):
-        rm = prob.evaluate(pts[-1], 1, jacobian=False)
-        if not rm.ok:
-            break
-        pts.append(rm.point.copy())
-    return np.array(pts)
 
 
 def distances(points: np.ndarray, orbit: np.ndarray, scales: np.ndarray) -> np.ndarray:

@@ -385,6 +385,17 @@ def minimal_period(prob: Problem, orbit: PeriodicOrbit, shoot=None) -> PeriodicO
     return orbit
 
 
+def orbit_points(prob: Problem, orbit: PeriodicOrbit) -> np.ndarray:
+    """The orbit's p section points (p, 4), from its section point by single lobe passages."""
+    pts = [np.asarray(orbit.section_point, dtype=np.float64)]
+    for _ in range(orbit.crossings - 1):
+        rm = prob.evaluate(pts[-1], 1, jacobian=False)
+        if not rm.ok:
+            break
+        pts.append(rm.point.copy())
+    return np.array(pts)
+
+
 def _candidate_periods(points: np.ndarray, result, p_max: int) -> list[int]:
     """The periods 1..p_max ordered by the scaled return distance of the last point."""
     from .classify import section_scales
@@ -410,8 +421,23 @@ DLAMBDA_REL = 1e-6
 DS_GROW = 1.5
 DS_SHRINK = 0.5
 DS_MIN_FACTOR = 1e-3
+#: ... and shrink it when the tangent turns by more than MAX_TURN_DEG in one step (a sharp fold
+#: taken too fast, or a corrector that landed on a neighbouring branch, as on the thin isola of a
+#: locked stick-slip orbit).
+MAX_TURN_DEG = 20.0
+MIN_TURN_COS = math.cos(math.radians(MAX_TURN_DEG))
+#: A branch has closed (an isola) when a step's chord passes within this fraction of its length
+#: of the first point (a chord of a 20-degree turn strays 0.044 of its length from the curve).
+CLOSE_FRACTION = 0.1
 #: A multiplier counts as complex when |Im mu| > COMPLEX_TOL |mu|.
 COMPLEX_TOL = 1e-8
+#: The kinds of special point a branch marks (:func:`_specials`), in the order they are looked for.
+SPECIAL_KINDS = {"F": "fold", "PD": "period doubling", "NS": "Neimark-Sacker",
+                 "G": "grazing of the contact band", "SO": "stick onset"}
+#: A special point is located on the arc between the two points that bracket it by regula falsi
+#: (Illinois) on its test function, to an arclength bracket below the corrector's tolerance, in
+#: at most this many corrections.
+LOCATE_ITERATIONS = 30
 
 
 @dataclass
@@ -422,10 +448,12 @@ class Branch:
     crossings: int
     values: list = field(default_factory=list)         # lambda [SI]
     orbits: list = field(default_factory=list)         # PeriodicOrbit per point
-    special: list = field(default_factory=list)        # "", "F", "PD", "NS" (between k-1 and k)
+    special: list = field(default_factory=list)        # "" or a SPECIAL_KINDS key
+    located: list = field(default_factory=list)        # 1: the point is the special point itself
     tangent_dlambda: list = field(default_factory=list)
     stop_reason: str = ""
     reached: bool = False
+    closed: bool = False     # it returned to its first point: a closed branch (an isola)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The branch as arrays over points (the HDF5 layout)."""
@@ -446,6 +474,7 @@ class Branch:
             "stick_slip": np.array([orb.stick_slip for orb in o], dtype=np.int8),
             "bit_bounce": np.array([orb.bit_bounce for orb in o], dtype=np.int8),
             "special": np.array(self.special, dtype="S2"),
+            "located": np.array(self.located, dtype=np.int8),
             "tangent_dlambda": np.array(self.tangent_dlambda, dtype=float),
         }
 
@@ -455,16 +484,57 @@ def _special(prev: np.ndarray, cur: np.ndarray, dl_prev: float, dl_cur: float) -
     multiplier through +1: det(DP - I) changes sign, or the parameter's tangent turns), a period
     doubling (a real one through -1: det(DP + I) changes sign), or a Neimark-Sacker point (the
     complex multipliers outside the unit circle change in number)."""
-    def n_complex_out(m):
-        return int(np.sum((np.abs(m.imag) > COMPLEX_TOL * np.abs(m)) & (np.abs(m) > 1.0)))
-
     if np.prod(prev - 1.0).real * np.prod(cur - 1.0).real < 0.0 or dl_prev * dl_cur < 0.0:
         return "F"
     if np.prod(prev + 1.0).real * np.prod(cur + 1.0).real < 0.0:
         return "PD"
-    if n_complex_out(prev) != n_complex_out(cur):
+    if _complex_outside(prev) != _complex_outside(cur):
         return "NS"
     return ""
+
+
+def _complex_outside(m: np.ndarray) -> int:
+    return int(np.sum((np.abs(m.imag) > COMPLEX_TOL * np.abs(m)) & (np.abs(m) > 1.0)))
+
+
+def _specials(prev: PeriodicOrbit, cur: PeriodicOrbit, dl_prev: float, dl_cur: float) -> list[str]:
+    """The kinds of special point between two consecutive points: the multipliers' (:func:`_special`),
+    grazing of the contact band (the orbit starts or stops leaving it, g < -eta) and stick onset
+    (it starts or stops sticking, |phi_dot| below the stick threshold)."""
+    kinds = [_special(prev.multipliers, cur.multipliers, dl_prev, dl_cur)]
+    kinds.append("G" if prev.bit_bounce != cur.bit_bounce else "")
+    kinds.append("SO" if prev.stick_slip != cur.stick_slip else "")
+    return [k for k in kinds if k]
+
+
+def _test_function(kind: str, prev: PeriodicOrbit, dl_prev: float, cur: PeriodicOrbit,
+                   dl_cur: float, eta: float, threshold: float):
+    """f(orbit, dl): a function along the branch whose sign changes at the special point ``kind``
+    found between ``prev`` and ``cur`` (dl the tangent's parameter component): F that component
+    where it turns between them, else det(DP - I) (a real multiplier through +1 without a turn: a
+    branch point); PD det(DP + I); NS the product of |mu|^2 - 1 over the complex pairs where both
+    ends have as many pairs, else +-1 by the count outside the circle (a pair born or dying
+    between them: bisection); G min g + eta over the period; SO min phi_dot minus the stick
+    threshold."""
+    if kind == "F":
+        if dl_prev * dl_cur < 0.0:
+            return lambda orbit, dl: dl
+        return lambda orbit, dl: float(np.prod(orbit.multipliers - 1.0).real)
+    if kind == "PD":
+        return lambda orbit, dl: float(np.prod(orbit.multipliers + 1.0).real)
+    if kind == "NS":
+        if _pairs(prev.multipliers).size == _pairs(cur.multipliers).size > 0:
+            return lambda orbit, dl: float(np.prod(np.abs(_pairs(orbit.multipliers)) ** 2 - 1.0))
+        before = _complex_outside(prev.multipliers)
+        return lambda orbit, dl: 1.0 if _complex_outside(orbit.multipliers) == before else -1.0
+    if kind == "G":
+        return lambda orbit, dl: orbit.gap_min + eta
+    return lambda orbit, dl: orbit.phidot_min - threshold
+
+
+def _pairs(m: np.ndarray) -> np.ndarray:
+    """The multipliers of the complex pairs, one of each pair (Im > 0)."""
+    return m[m.imag > COMPLEX_TOL * np.abs(m)]
 
 
 class _Continuation:
@@ -510,6 +580,52 @@ class _Continuation:
         t = np.linalg.svd(a)[2][-1]
         return t if float(t @ previous) >= 0.0 else -t
 
+    def orbit(self, rm: ReturnMap, z: np.ndarray, iterations: int) -> PeriodicOrbit:
+        """The branch point at z (scaled) with its return map rm: multipliers and observables."""
+        u, lam = z[:4] * self.scales, z[4] * self.lam_scale
+        prob = self.problem(lam)
+        r = prob.scaled_norm(rm.point - u)
+        return _orbit(rm, np.asarray(u, dtype=float), self.p, r, iterations, prob.tolerance, u,
+                      0.0, int(rm.obs[K.O_N_RHS]))
+
+    def locate(self, kind: str, z: np.ndarray, tan: np.ndarray, step: float,
+               prev: PeriodicOrbit, cur: PeriodicOrbit, dl_cur: float):
+        """The special point ``kind`` on the arc from z (orbit prev, tangent tan) to the point the
+        corrector reached from z + step tan (orbit cur): regula falsi (Illinois) in sigma on the
+        kind's test function (:func:`_test_function`) of the point corrected from z + sigma tan,
+        until the sigma bracket is below the corrector's tolerance. (z, orbit, tangent) there, or
+        None when a correction fails or the bracket does not close in LOCATE_ITERATIONS."""
+        test = _test_function(kind, prev, float(tan[4]), cur, dl_cur, self.params.eta,
+                              self.base.settings.stick_threshold)
+        lo, hi = 0.0, step
+        f_lo, f_hi = test(prev, float(tan[4])), test(cur, dl_cur)
+        if not f_lo * f_hi < 0.0:
+            return None
+        best, kept = None, 0
+        for _ in range(LOCATE_ITERATIONS):
+            sigma = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+            if not lo < sigma < hi:
+                sigma = 0.5 * (lo + hi)
+            got = self.correct(z + sigma * tan, tan, step)
+            if got is None:
+                return None
+            z_s, rm, a, its = got
+            tan_s = self.tangent(a, tan)
+            orbit = self.orbit(rm, z_s, its)
+            f = test(orbit, float(tan_s[4]))
+            best = (z_s, orbit, tan_s)
+            if f == 0.0:
+                return best
+            if f * f_lo > 0.0:
+                lo, f_lo = sigma, f
+                f_hi, kept = (0.5 * f_hi, kept) if kept == 1 else (f_hi, 1)
+            else:
+                hi, f_hi = sigma, f
+                f_lo, kept = (0.5 * f_lo, kept) if kept == -1 else (f_lo, -1)
+            if hi - lo < self.base.tolerance:
+                return best
+        return None
+
     def correct(self, z_pred: np.ndarray, tan: np.ndarray, ds: float):
         """Newton on (F(z), tan . (z - z_pred)) = 0: (z, ReturnMap, a, iterations), or None when
         it fails or wanders further than CORRECTOR_REACH x ds from the predictor."""
@@ -538,7 +654,7 @@ class _Continuation:
             except np.linalg.LinAlgError:
                 return None
             z = z + dz
-            if np.linalg.norm(f) < self.settings.rtol and np.linalg.norm(dz) < tol:
+            if np.linalg.norm(f) < tol and np.linalg.norm(dz) < tol:
                 u, lam = z[:4] * self.scales, z[4] * self.lam_scale
                 f, rm = self.residual(u, lam, True)
                 return (z, rm, self.jacobian(u, lam, rm), it) if rm.ok else None
@@ -553,11 +669,15 @@ def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, par
     Pseudo-arclength continuation in z = (u / scales, lambda / |lambda_0|): a tangent predictor
     (the null vector of dF/dz = [DP - I, dF/dlambda], dF/dlambda by a central difference of the
     return map), a Newton corrector on (F, tangent . (z - z_pred)) = 0, and ds adapted to the
-    corrector's iterations. It stops when lambda passes ``to`` (the last point then corrected at
-    lambda = to exactly), when the orbit starts to stick (|phi_dot| below the stick threshold
-    within the period) or loses contact (g < -eta), when the corrector fails at the smallest ds,
-    when a parameter leaves the preset's validity, or after ``max_points``; ``stop_reason`` says
-    which. Special points (F, PD, NS) are marked between consecutive points.
+    corrector's iterations. Orbits through stick phases and through contact loss are followed
+    like any other (the return map's Jacobian carries the saltation term at the printed torque
+    jump). Special points (:data:`SPECIAL_KINDS`: F, PD, NS from the multipliers, G where the
+    orbit starts or stops leaving the contact band, SO where it starts or stops sticking) found
+    between two points are located on the arc between them (:meth:`_Continuation.locate`) and
+    become points of the branch themselves (``located``). It stops when lambda passes ``to``
+    (the last point then corrected at lambda = to exactly), when the corrector fails at the
+    smallest ds, when a parameter leaves the preset's validity, or after ``max_points``;
+    ``stop_reason`` says which.
     """
     if not orbit.converged:
         raise InputError(f"cannot continue an orbit that did not converge: {orbit.reason}")
@@ -578,13 +698,11 @@ def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, par
     if a is None:
         raise InputError("the return map failed beside the start point")
     tan = cont.tangent(a, np.r_[np.zeros(4), direction])
-    _record(branch, cont, rm, u, lam0, tan, orbit.iterations)
+    _record(branch, cont.orbit(rm, z, orbit.iterations), lam0, tan)
+    starts = np.c_[orbit_points(cont.base, orbit) / cont.scales,     # its p section points
+                   np.full(orbit.crossings, lam0 / cont.lam_scale)]
     step = ds0
     while len(branch.values) < max_points:
-        stop = _stop_reason(branch.orbits[-1])
-        if stop:
-            branch.stop_reason = stop
-            return branch
         z_pred = z + step * tan
         lam_pred = z_pred[4] * cont.lam_scale
         if (lam_pred - to) * direction >= 0.0:           # the end: correct at lambda = to
@@ -603,15 +721,47 @@ def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, par
                 return branch
             continue
         z_new, rm, a, its = got
-        tan = cont.tangent(a, tan)
-        z = z_new
-        _record(branch, cont, rm, z[:4] * cont.scales, z[4] * cont.lam_scale, tan, its)
+        tan_new = cont.tangent(a, tan)
+        if float(tan_new @ tan) < MIN_TURN_COS:      # a sharp turn, or another branch: shorter
+            step *= DS_SHRINK
+            if step < DS_MIN_FACTOR * ds0:
+                branch.stop_reason = (f"the tangent turns by more than {MAX_TURN_DEG:g} degrees "
+                                      f"at the smallest ds near {param} = "
+                                      f"{z[4] * cont.lam_scale:.6g}")
+                return branch
+            continue
+        new = cont.orbit(rm, z_new, its)
+        unlocated = []
+        for kind in _specials(branch.orbits[-1], new, float(tan[4]), float(tan_new[4])):
+            found = cont.locate(kind, z, tan, step, branch.orbits[-1], new, float(tan_new[4]))
+            if found is None:
+                unlocated.append(kind)
+                continue
+            z_s, orbit_s, tan_s = found
+            _record(branch, orbit_s, z_s[4] * cont.lam_scale, tan_s, kind, located=True)
+        _record(branch, new, z_new[4] * cont.lam_scale, tan_new, "".join(unlocated)[:2])
+        closed = len(branch.values) > 3 and any(_passes(s, z, z_new) for s in starts)
+        tan, z = tan_new, z_new
         if progress:
             progress(branch)
+        if closed:
+            branch.closed = True
+            branch.stop_reason = (f"the branch closes on itself after {len(branch.values)} "
+                                  f"points (an isola)")
+            return branch
         if its <= 3:
             step = min(step * DS_GROW, ds_max)
     branch.stop_reason = f"stopped after {max_points} points (--max-points)"
     return branch
+
+
+def _passes(z0: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the chord from a to b passes through z0 (a start point: the branch has closed; the
+    start orbit's p section points are one orbit, and an isola may come back to another), within
+    CLOSE_FRACTION of the chord's length (more than a chord of a turn of MAX_TURN_DEG leaves)."""
+    seg, w = b - a, z0 - a
+    t = float(np.clip(w @ seg / (seg @ seg), 0.0, 1.0))
+    return float(np.linalg.norm(w - t * seg)) < CLOSE_FRACTION * float(np.linalg.norm(seg))
 
 
 def _finish(branch: Branch, cont: _Continuation, z: np.ndarray, z_pred: np.ndarray,
@@ -633,33 +783,19 @@ def _finish(branch: Branch, cont: _Continuation, z: np.ndarray, z_pred: np.ndarr
     _, rm = cont.residual(orbit.section_point, to, True)
     a = cont.jacobian(orbit.section_point, to, rm)
     tan = cont.tangent(a, np.r_[z_pred - z]) if a is not None else np.r_[np.zeros(4), 1.0]
-    _record(branch, cont, rm, orbit.section_point, to, tan, orbit.iterations)
-    stop = _stop_reason(branch.orbits[-1])
-    branch.stop_reason = stop or f"reached {cont.param} = {to:g}"
-    branch.reached = not stop
+    last = cont.orbit(rm, np.r_[orbit.section_point / cont.scales, to / cont.lam_scale],
+                      orbit.iterations)
+    kinds = _specials(branch.orbits[-1], last, branch.tangent_dlambda[-1], float(tan[4]))
+    _record(branch, last, to, tan, "".join(kinds)[:2])
+    branch.stop_reason = f"reached {cont.param} = {to:g}"
+    branch.reached = True
     return branch
 
 
-def _record(branch: Branch, cont: _Continuation, rm: ReturnMap, u: np.ndarray, lam: float,
-            tan: np.ndarray, iterations: int) -> None:
-    prob = cont.problem(lam)
-    r = prob.scaled_norm(rm.point - u)
-    orbit = _orbit(rm, np.asarray(u, dtype=float), cont.p, r, iterations, prob.tolerance, u, 0.0,
-                   int(rm.obs[K.O_N_RHS]))
-    dl = float(tan[4])
-    if branch.orbits:
-        branch.special.append(_special(branch.orbits[-1].multipliers, orbit.multipliers,
-                                       branch.tangent_dlambda[-1], dl))
-    else:
-        branch.special.append("")
+def _record(branch: Branch, orbit: PeriodicOrbit, lam: float, tan: np.ndarray, special: str = "",
+            located: bool = False) -> None:
+    branch.special.append(special)
+    branch.located.append(int(located))
     branch.values.append(float(lam))
     branch.orbits.append(orbit)
-    branch.tangent_dlambda.append(dl)
-
-
-def _stop_reason(orbit: PeriodicOrbit) -> str:
-    if orbit.stick_slip:
-        return "the orbit starts to stick (|phi_dot| below the stick threshold within the period)"
-    if orbit.bit_bounce:
-        return "the orbit loses contact (gap below -eta within the period)"
-    return ""
+    branch.tangent_dlambda.append(float(tan[4]))

@@ -79,17 +79,63 @@ def test_continue_reaches_the_end_and_writes_the_branch(tmp_path):
     assert not (tmp_path / "b.h5.tmp").exists()
 
 
-def test_continue_stops_early_with_exit_3_and_saves(tmp_path):
-    """Down in speed at 15000 lbf the in-contact orbit grazes the formation near 5.2 rad/s."""
+def test_continue_follows_the_orbit_through_grazing_and_locates_it(tmp_path):
+    """Down in speed at 15000 lbf the in-contact orbit grazes the contact band near 5.28 rad/s
+    (Fig 15's down sweep leaves it between 5.341 and 5.236 rad/s); the branch goes on, bouncing,
+    and the grazing point is a point of it: min g + eta over the period zero to tolerance."""
     out = tmp_path / "b.h5"
     proc = drillsweep("continue", "--scenario", "frequency-sweep", "--wob", "15000", "--param",
-                      "rpm", "--from", "60", "--to", "40", "--quiet", "--out", str(out),
+                      "rpm", "--from", "60", "--to", "45", "--quiet", "--out", str(out),
                       cwd=tmp_path)
-    assert proc.returncode == 3, proc.stderr
-    assert_one_line_error(proc.stderr, "stopped early", "loses contact")
+    assert proc.returncode == 0, proc.stderr
     b = read_branch(out)
-    assert 4.7 < b["parameter"][-1] < 5.6
-    assert b["bit_bounce"][-1] == 1 and np.all(b["bit_bounce"][:-1] == 0)
+    special = [s.decode() for s in b["special"]]
+    assert special.count("G") == 1
+    g = special.index("G")
+    assert b["located"][g] == 1 and 5.236 < b["parameter"][g] < 5.341
+    eta = _frequency_sweep(15000)[0].eta
+    bracket = abs(b["gap_min"][g - 1] + eta) + abs(b["gap_min"][g + 1] + eta)
+    assert abs(b["gap_min"][g] + eta) < 1e-3 * bracket
+    assert np.all(b["bit_bounce"][:g] == 0) and np.all(b["bit_bounce"][g + 1:] == 1)
+
+
+def test_continue_stopped_by_max_points_exits_3_and_saves(tmp_path):
+    out = tmp_path / "b.h5"
+    proc = drillsweep("continue", "--scenario", "frequency-sweep", "--wob", "15000", "--param",
+                      "rpm", "--from", "60", "--to", "40", "--max-points", "3", "--quiet",
+                      "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 3, proc.stderr
+    assert_one_line_error(proc.stderr, "stopped early", "--max-points")
+    assert read_branch(out)["parameter"].size == 3
+
+
+def test_a_locked_stick_slip_orbit_is_an_isola_between_two_folds(tmp_path):
+    """The stick-slip preset's 12-passage orbit at 50 RPM (5 stick-slip cycles) is locked in a
+    window of speed: its branch, stable and unstable, closes on itself, and the window's ends are
+    folds located to tolerance (the parameter's tangent component zero there)."""
+    out = tmp_path / "b.h5"
+    proc = drillsweep("continue", "--scenario", "stick-slip", "--param", "rpm", "--from", "50",
+                      "--to", "60", "--quiet", "--out", str(out), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    b = read_branch(out)
+    assert b["attrs"]["closed"] == 1 and b["attrs"]["reached"] == 0
+    assert np.all(b["stick_slip"] == 1)
+    special = np.array([s.decode() for s in b["special"]])
+    folds = np.flatnonzero((special == "F") & (b["located"] == 1))
+    ends = b["parameter"][folds]
+    assert ends.min() == pytest.approx(5.23018, abs=2e-5)
+    assert ends.max() == pytest.approx(5.24857, abs=2e-5)
+    assert np.all(np.abs(b["tangent_dlambda"][folds]) < 1e-3 * np.abs(b["tangent_dlambda"]).max())
+    lam = b["parameter"]
+    assert ends.min() - 1e-9 <= lam.min() and lam.max() <= ends.max() + 1e-9
+    assert np.any(b["stable"] == 1) and np.any(b["stable"] == 0)
+
+
+def _frequency_sweep(wob_lbf):
+    from drillsweep.simulate import resolve
+    from drillsweep.units import parse_force
+
+    return resolve("frequency-sweep", F_b=parse_force(str(wob_lbf)))
 
 
 @pytest.mark.parametrize("args, fragments", [

@@ -272,13 +272,14 @@ def figure_orbit(source, groups: Sequence[str] | None = None, *, fig=None,
 BRANCH_AXES = {"l_dp": ("drill-pipe length l_dp [m]", 1.0),
                "omega_mr": ("rotary speed omega_mr [rad/s]", 1.0),
                "F_b": ("weight on bit F_b [kN]", 1e-3)}
-SPECIAL_MARKERS = {"F": "s", "PD": "D", "NS": "^"}
+SPECIAL_MARKERS = {"F": "s", "PD": "D", "NS": "^", "G": "v", "SO": "o"}
 
 
 def plot_branch(ax, branch: Mapping, *, color: str = "tab:blue", label: str | None = None) -> dict:
     """Draw one branch (from :func:`drillsweep.store.read_branch`): the highest x over the period
     [mm] against the parameter, stable stretches solid, unstable dashed, special points marked
-    and labelled (F fold, PD period doubling, NS Neimark-Sacker). Returns the artists by role."""
+    and labelled (F fold, PD period doubling, NS Neimark-Sacker, G grazing, SO stick onset).
+    Returns the artists by role."""
     param = str(branch["attrs"].get("param", "l_dp"))
     scale = BRANCH_AXES.get(param, (param, 1.0))[1]
     lam = np.asarray(branch["parameter"], dtype=float) * scale

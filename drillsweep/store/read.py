@@ -444,7 +444,8 @@ def read_branch(path: str | os.PathLike) -> dict[str, object]:
         if f.attrs.get("kind") != "branch":
             raise InputError(f"{path} is not a branch file (kind {f.attrs.get('kind')!r})")
         g = f["branch"]
-        out = {name: g[name][()] for name in ("parameter", *BRANCH_VARIABLES)}
+        out = {name: g[name][()] for name in ("parameter", *BRANCH_VARIABLES) if name in g}
+        out.setdefault("located", np.zeros(out["parameter"].shape, dtype=np.int8))  # files before located points
         out["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
     return out
 

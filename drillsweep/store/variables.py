@@ -222,7 +222,9 @@ BRANCH_VARIABLES = {   # name: (units, long_name); the parameter's own unit is f
     "gap_min": ("m", "min gap g = x - s_0 sin(n_b phi) over one period"),
     "stick_slip": ("1", "1 if |phi_dot| falls below the stick threshold within the period"),
     "bit_bounce": ("1", "1 if g < -eta within the period"),
-    "special": ("1", ("special point between this point and the previous: F fold, PD period "
-                      "doubling, NS Neimark-Sacker, empty none")),
+    "special": ("1", ("special point: F fold, PD period doubling, NS Neimark-Sacker, G grazing "
+                      "of the contact band, SO stick onset; the point itself where located is 1, "
+                      "else between this point and the previous; empty none")),
+    "located": ("1", "1 if this point is the special point, located on the arc to tolerance"),
     "tangent_dlambda": ("1", "parameter component of the unit tangent (scaled)"),
 }
