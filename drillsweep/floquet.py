@@ -178,10 +178,10 @@ def _result(values, blocks, cycles: int, converged: bool, leak: float) -> Period
     phase = np.concatenate([v[1] for v in values])
     order = np.lexsort((-phase.imag, -log_mod))
     log_mod, phase = log_mod[order], phase[order]
-    with np.errstate(over="ignore"):
+    with np.errstate(over="ignore", invalid="ignore"):      # inf x 0 where a part is zero
         r = np.exp(log_mod)
-    mu = np.where(phase.real == 0.0, 0.0, r * phase.real) + \
-        1j * np.where(phase.imag == 0.0, 0.0, r * phase.imag)
+        mu = np.where(phase.real == 0.0, 0.0, r * phase.real) + \
+            1j * np.where(phase.imag == 0.0, 0.0, r * phase.imag)
     return PeriodicSchur(multipliers=mu, log_moduli=log_mod,
                          blocks=tuple(b - a for a, b in blocks), cycles=cycles,
                          converged=converged, leak=leak)
