@@ -77,19 +77,35 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.save:
         _save_trajectory(args, result)
     orbit = result.periodic_orbit
+    cycle = _stick_slip_cycle(result)
     if args.json:
         emit_json({"scenario": args.scenario, "materials": params.materials, **result.metrics(),
                    **({"periodic_orbit": orbit.to_dict()} if orbit is not None else {}),
+                   **({"stick_slip_cycle": cycle.to_dict()} if cycle is not None else {}),
                    **({"decision": result.decision.to_dict()} if result.decision else {})})
     else:
         _print_summary(args.scenario, result)
         if orbit is not None:
             print(f"  {orbit.describe()}")
+        if cycle is not None:
+            print(f"  {cycle.describe()}")
     if not result.ok:
         print(f"error: integration failed at t = {result.t_reached:.6g} s: {result.status.message}",
               file=sys.stderr)
         return EXIT_FAILED_POINTS
     return EXIT_OK
+
+
+def _stick_slip_cycle(result):
+    """Why shooting found no orbit in stick-slip: the rotation number of the stick-slip cycle
+    against the lobe passages (:func:`drillsweep.rotation.stick_slip_cycle`), or None when
+    shooting converged, was not asked for, or the window has no stick-slip."""
+    orbit = result.periodic_orbit
+    if orbit is None or orbit.converged or not (result.ok and result.stick_slip):
+        return None
+    from .rotation import stick_slip_cycle
+
+    return stick_slip_cycle(result)
 
 
 def _save_trajectory(args: argparse.Namespace, result) -> None:
