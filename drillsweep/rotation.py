@@ -226,8 +226,8 @@ def stick_slip_cycle(result, span: float = SPAN, sample_dt: float = SAMPLE_DT) -
     run = simulate(result.params, settings=settings, initial_state=state, phi_mr0=phi_mr0,
                    sample_dt=sample_dt)
     if not run.ok:
-        raise InputError(f"the continuation failed at t = {run.t_reached:.6g} s: "
-                         f"{run.status.message}")
+        raise InputError(f"the stick-slip cycle's continuation of {span:g} s failed at "
+                         f"t = {run.t_reached:.6g} s: {run.status.message}")
     tr, c = run.trajectory, run.coefficients
     cycle = rotation_number(tr.t + result.t_reached, tr.phi, tr.phi_dot, c.n_b, c.omega_mr,
                             settings.stick_threshold)
