@@ -106,7 +106,7 @@ def test_stick_slip_preset_at_50_rpm_is_locked_12_over_5():
     r = simulate("stick-slip", omega_mr=50 * 2 * np.pi / 60)
     c = R.stick_slip_cycle(r, span=500.0)
     assert c.verdict == "locked" and (c.p, c.q) == (12, 5), c.describe()
-    assert abs(c.rho - 2.4) <= c.uncertainty
+    assert abs(c.rho - 2.4) <= c.uncertainty < 5e-4
 
 
 def drillsweep(*args, cwd):
