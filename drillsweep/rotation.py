@@ -64,15 +64,13 @@ SPAN = 1000.0
 #: [s] Sampling interval of the continuation's trajectory.
 SAMPLE_DT = 0.01
 
-VERDICTS = ("locked", "quasi-periodic", "unresolved", "too few cycles", "no stick-slip")
-
-
 @dataclass(frozen=True)
 class StickSlipCycle:
     """The stick-slip cycle against the lobe passages (module docstring), SI units.
 
-    ``rho`` lobe passages per cycle ± ``uncertainty`` over ``n_cycles`` cycles of mean
-    ``period`` [s]; ``phases`` the exit phases psi_k [rad]; ``largest_gap`` [rad] the largest
+    ``verdict`` is "locked", "quasi-periodic", "unresolved", "too few cycles" or "no stick-slip";
+    ``rho`` lobe passages per cycle ± ``uncertainty`` over ``n_cycles`` cycles of mean ``period``
+    [s]; ``phases`` the exit phases psi_k [rad]; ``largest_gap`` [rad] the largest
     circular gap between them; ``p``, ``q`` the lock (0, 0 unless locked); ``span`` the time
     interval [s] the exits were sought in; ``wall_time`` [s] of the continuation run and this
     analysis (:func:`stick_slip_cycle`; 0 when analysed from a given trajectory).
@@ -108,7 +106,8 @@ class StickSlipCycle:
             return (f"stick-slip cycle: none (the bit did not stick in "
                     f"[{self.span[0]:g}, {self.span[1]:g}] s)")
         if self.verdict == "too few cycles":
-            return (f"stick-slip cycle: too few cycles ({self.phases.size} stick exits in [{self.span[0]:g}, {self.span[1]:g}] s, need {MIN_EXITS})")
+            return (f"stick-slip cycle: too few cycles ({self.phases.size} stick exits in "
+                    f"[{self.span[0]:g}, {self.span[1]:g}] s, need {MIN_EXITS})")
         rate = (f"{self.rho:.{_decimals(self.uncertainty)}f} ± {self.uncertainty:.1g} lobe "
                 f"passages per cycle over {self.n_cycles} cycles")
         if self.verdict == "locked":
@@ -160,15 +159,10 @@ def rotation_number(t: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray, n_b: fl
     t_exit, phi_exit = stick_exits(t, phi, phi_dot, level, stick_threshold)
     psi = np.mod(n_b * phi_exit, TWO_PI)
     n = t_exit.size
-    if not np.any(np.abs(phi_dot) < stick_threshold):
-        verdict = "no stick-slip"
-    elif n < MIN_EXITS:
-        verdict = "too few cycles"
-    else:
-        verdict = ""
-    if verdict:
-        return StickSlipCycle(verdict, math.nan, math.nan, max(n - 1, 0), math.nan, math.nan,
-                              0, 0, span, level, psi)
+    stuck = bool(np.any(np.abs(phi_dot) < stick_threshold))
+    if not stuck or n < MIN_EXITS:
+        return StickSlipCycle("too few cycles" if stuck else "no stick-slip", math.nan, math.nan,
+                              max(n - 1, 0), math.nan, math.nan, 0, 0, span, level, psi)
     advance = n_b * np.diff(phi_exit) / TWO_PI
     rho = float(advance.sum() / (n - 1))
     discrepancy = np.concatenate([[0.0], np.cumsum(advance)]) - rho * np.arange(n)
@@ -182,8 +176,8 @@ def rotation_number(t: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray, n_b: fl
         verdict, q = "quasi-periodic", 0
     else:
         verdict, q = "unresolved", 0
-    return StickSlipCycle(verdict, rho, uncertainty, n - 1, float((t_exit[-1] - t_exit[0]) / (n - 1)),
-                          gap, p, q, span, level, psi)
+    period = float((t_exit[-1] - t_exit[0]) / (n - 1))
+    return StickSlipCycle(verdict, rho, uncertainty, n - 1, period, gap, p, q, span, level, psi)
 
 
 def largest_gap(psi: np.ndarray) -> float:
