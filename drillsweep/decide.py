@@ -265,7 +265,7 @@ def _converge(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
     if not rm.ok:
         return orbit
     return _orbit(rm, u, p, prob.scaled_norm(rm.point - u), orbit.iterations, prob.tolerance,
-                  orbit.seed, orbit.wall_time, orbit.rhs_evals)
+                  orbit.seed, orbit.wall_time, orbit.rhs_evals, prob)
 
 
 def _on_orbit(orbit: PeriodicOrbit, points: np.ndarray, t: np.ndarray, pts: np.ndarray,

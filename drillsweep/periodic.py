@@ -222,13 +222,13 @@ def _failure(reason: str, crossings: int, u: np.ndarray, residual: float, iterat
 
 
 def _orbit(rm: ReturnMap, u: np.ndarray, crossings: int, residual: float, iterations: int,
-           tol: float, seed: np.ndarray, wall: float, rhs: int) -> PeriodicOrbit:
+           tol: float, seed: np.ndarray, wall: float, rhs: int, prob: Problem) -> PeriodicOrbit:
     """The converged orbit with its multipliers and its observables over one period."""
     o = rm.obs
     window = o[K.O_WINDOW]
     return PeriodicOrbit(
         converged=True, crossings=crossings, period=rm.time, section_point=u.copy(),
-        multipliers=np.linalg.eigvals(rm.jacobian), residual=residual, iterations=iterations,
+        multipliers=_multipliers(prob, rm, u, crossings), residual=residual, iterations=iterations,
         reason="", tolerance=tol, x_max=float(o[K.O_X_MAX]), x_min=float(o[K.O_X_MIN]),
         phidot_max=float(o[K.O_PD_MAX]), phidot_min=float(o[K.O_PD_MIN]),
         twist_mean=float(o[K.O_TW_INT] / window),
@@ -236,6 +236,22 @@ def _orbit(rm: ReturnMap, u: np.ndarray, crossings: int, residual: float, iterat
         gap_min=float(o[K.O_G_MIN]), stick_slip=bool(o[K.O_STICK_FLAG]),
         bit_bounce=bool(o[K.O_BOUNCE_FLAG]), wall_time=wall, rhs_evals=rhs,
         seed=np.asarray(seed, dtype=float).copy())
+
+
+def _multipliers(prob: Problem, rm: ReturnMap, u: np.ndarray, crossings: int) -> np.ndarray:
+    """The Floquet multipliers: the eigenvalues of DP^p, or, for an orbit through stick phases
+    over several passages, of the product of its p one-passage factors by the periodic QR of
+    :mod:`drillsweep.floquet` (a stick phase's contraction, ~exp(-2e5 t_stick), then cannot
+    spoil the others; measured on the 50 RPM stick-slip orbit, the two agree to 2e-6). A factor
+    whose return fails falls back on DP^p."""
+    if crossings > 1 and bool(rm.obs[K.O_STICK_FLAG]):
+        from .floquet import product_eigenvalues, segment_factors
+
+        try:
+            return product_eigenvalues(segment_factors(prob, u, crossings))
+        except InputError:
+            pass
+    return np.linalg.eigvals(rm.jacobian)
 
 
 def _map_failure(rm: ReturnMap, crossings: int) -> str:
@@ -301,7 +317,7 @@ def _shoot(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
             return _failure("DP - I is singular: a multiplier at +1 (a fold)", p, u, r, it, tol,
                             seed, time.perf_counter() - start, rhs)
         if r < prob.settings.rtol and prob.scaled_norm(d) < tol:
-            return _orbit(rm, u, p, r, it, tol, seed, time.perf_counter() - start, rhs)
+            return _orbit(rm, u, p, r, it, tol, seed, time.perf_counter() - start, rhs, prob)
         if it == MAX_ITERATIONS:
             break
         lam = 1.0
@@ -586,7 +602,7 @@ class _Continuation:
         prob = self.problem(lam)
         r = prob.scaled_norm(rm.point - u)
         return _orbit(rm, np.asarray(u, dtype=float), self.p, r, iterations, prob.tolerance, u,
-                      0.0, int(rm.obs[K.O_N_RHS]))
+                      0.0, int(rm.obs[K.O_N_RHS]), prob)
 
     def locate(self, kind: str, z: np.ndarray, tan: np.ndarray, step: float,
                prev: PeriodicOrbit, cur: PeriodicOrbit, dl_cur: float):
