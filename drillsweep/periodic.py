@@ -13,7 +13,9 @@ x_dot / (s_0 omega_a), theta / 1 rad, phi_dot / omega_t). It has converged when 
 residual is below rtol and the Newton correction it gives, the estimated distance to the fixed
 point, below ``TOL_FACTOR * rtol`` (:func:`tolerance`): the return map is only as accurate as
 the integration (its noise floor, measured, is 0.005-0.2 rtol in this norm), so asking for less
-than about rtol is asking for noise.
+than about rtol is asking for noise. Through stick phases the floor is higher (2-10 rtol on the
+50 RPM stick-slip orbit): where the damped Newton can no longer reduce the residual and both the
+residual and the correction are below the tolerance, that is the orbit too.
 
 The Floquet multipliers are the four eigenvalues of DP^p in u. The section is four-dimensional
 (the fifth direction of the flow, along the orbit, has the trivial multiplier 1 and is removed by
@@ -332,6 +334,8 @@ def _shoot(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
                         break
             lam *= 0.5
         else:
+            if r < tol and prob.scaled_norm(d) < tol:     # stalled at the return map's noise
+                return _orbit(rm, u, p, r, it, tol, seed, time.perf_counter() - start, rhs, prob)
             why = ("orbit sticks: stiff" if sticks else
                    "damped Newton could not reduce the residual (a torus or chaos near the seed?)")
             return _failure(f"{why}; residual {r:.3g} after {it} iterations", p, u, r, it, tol,

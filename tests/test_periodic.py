@@ -180,3 +180,14 @@ def test_a_return_that_never_comes_says_so(monkeypatch):
     assert prob.evaluate(r.sections[-1, 1:], 1).status == K.STATUS_NO_RETURN
     orbit = PO.shoot(r.params, r.settings, r.sections[-1, 1:], 1)
     assert not orbit.converged and orbit.reason.startswith("no return")
+
+
+def test_a_stick_slip_orbit_converges_at_the_return_maps_noise_floor():
+    """Through stick phases the return map's noise is above rtol (2-10 rtol at 50 RPM): at rtol
+    1e-9 the damped Newton stalls there, within the tolerance, and that is the orbit; its largest
+    multiplier is the finite-difference one (0.663525, benchmarks/RESULTS.md "Floquet")."""
+    r = simulate("stick-slip", omega_mr=50 * 2 * math.pi / 60, classify=True, shoot=True,
+                 rtol=1e-9)
+    orbit = r.periodic_orbit
+    assert orbit.converged and orbit.crossings == 12 and orbit.stick_slip
+    assert orbit.max_multiplier == pytest.approx(0.663525, abs=1e-5)
