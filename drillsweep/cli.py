@@ -6,7 +6,7 @@ so ``--help`` is instant.
 
 The commands come in families, one module each, all built on :mod:`drillsweep.options`:
 ``cli_simulate`` (params, simulate), ``cli_sweep`` (length, frequency, attractors, merge, info),
-``cli_map`` (map, basins, fractions), ``cli_escape`` (escape), ``cli_periodic`` (continue; simulate's --shoot),
+``cli_map`` (map, basins, fractions), ``cli_escape`` (escape), ``cli_periodic`` (continue, boundary; simulate's --shoot),
 ``cli_run`` (run: TOML specs of any of them) and ``cli_plot`` (plot). This module only assembles them.
 """
 

@@ -137,8 +137,70 @@ def _progress(field: str):
     return show
 
 
+# --- boundary --------------------------------------------------------------------------------------
+
+UNITS = {"l_dp": "m", "omega_mr": "rad/s", "F_b": "N"}
+
+
+def cmd_boundary(args: argparse.Namespace) -> int:
+    import json
+
+    from .boundary import describe, follow, start_from_branch
+    from .periodic import SPECIAL_KINDS
+    from .params import Params
+    from .settings import Settings
+    from .store import check_writable, read_branch, refuse_existing, write_boundary
+
+    if args.param not in PARAMS:
+        raise InputError(f"--param {args.param!r}: one of {', '.join(PARAMS)}")
+    field, _ = PARAMS[args.param]
+    stop = _parameter_value(args.param, args.to, "--to")
+    try:
+        branch = read_branch(args.branch)
+    except OSError as exc:
+        raise InputError(f"--branch {args.branch}: cannot read it ({exc})") from None
+    attrs = branch["attrs"]
+    first = str(attrs["param"])
+    if field == first:
+        raise InputError(f"--param {args.param} is the branch's own parameter; the curve needs "
+                         f"a second one")
+    row, kind = start_from_branch(branch, args.point, args.kind)
+    refuse_existing(args.out, args.overwrite)
+    check_writable(args.out)
+    params = Params(**json.loads(attrs["params_json"]))
+    params = params.replace(**{first: float(branch["parameter"][row])})
+    settings = Settings(**json.loads(attrs["settings_json"]))
+    progress = None if args.quiet else _curve_progress(first, field)
+    curve = follow(kind, params, settings, branch["section_point"][row], int(attrs["crossings"]),
+                   first, field, stop, ds=args.ds, max_points=args.max_points, progress=progress)
+    spec = {"kind": "boundary", "branch": str(args.branch), "point": row, "special": kind,
+            "params": list(curve.params), "to": stop, "ds": args.ds,
+            "max_points": args.max_points, "start": params.to_dict(),
+            "settings": settings.to_dict()}
+    write_boundary(args.out, curve.arrays(), curve.params,
+                   (UNITS[curve.params[0]], UNITS[curve.params[1]]), spec,
+                   {"special": kind, "special_name": SPECIAL_KINDS[kind], "param_1": first, "param_2": field,
+                    "crossings": curve.crossings, "stop_reason": curve.stop_reason,
+                    "reached": int(curve.reached), "branch": str(args.branch), "point": row,
+                    "params_json": attrs["params_json"], "settings_json": attrs["settings_json"],
+                    "rtol": settings.rtol, "atol": settings.atol, "method": settings.method},
+                   overwrite=args.overwrite)
+    print(f"drillsweep boundary: {describe(curve)}; wrote {args.out}")
+    if not curve.reached:
+        print(f"error: the curve stopped early: {curve.stop_reason}", file=sys.stderr)
+        return EXIT_FAILED_POINTS
+    return EXIT_OK
+
+
+def _curve_progress(first: str, second: str):
+    def show(curve) -> None:
+        a, b = curve.values[-1]
+        print(f"  {second} = {b:.8g}: {first} = {a:.8g}, tau {curve.tau[-1]:.2g}", file=sys.stderr)
+    return show
+
+
 def add_commands(sub) -> None:
-    """Register ``continue``."""
+    """Register ``continue`` and ``boundary``."""
     p = sub.add_parser("continue", help="follow a periodic orbit in one parameter (pseudo-"
                                         "arclength continuation, with stability)",
                        description="Shoot the periodic orbit of a simulation at --from, then follow "
@@ -164,3 +226,28 @@ def add_commands(sub) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_continue)
+
+    p = sub.add_parser("boundary", help="follow a special point of a branch in a second parameter "
+                                        "(a stability boundary curve)",
+                       description="Follow a located special point of a continue branch (F, PD, "
+                                   "NS, G grazing, SO stick onset) in a second parameter: the "
+                                   "curve in the plane of the branch's parameter and --param "
+                                   "where it holds (two-parameter continuation of the extended "
+                                   "system). Exit 0 when it reached --to, 3 when it stopped "
+                                   "early (saved). Draw it over a map: plot MAP.h5 CURVE.h5.")
+    p.add_argument("--branch", required=True, metavar="BRANCH.h5", help="a continue file")
+    p.add_argument("--point", type=int, default=None, metavar="K",
+                   help="the branch point to start from (a located special point)")
+    p.add_argument("--kind", default=None, choices=("F", "PD", "NS", "G", "SO"),
+                   help="start from the branch's first located point of this kind")
+    p.add_argument("--param", required=True, choices=tuple(PARAMS),
+                   help="the second parameter: l_dp [m], omega_mr [rad/s], rpm [RPM], F_b [N] or "
+                        "wob [lbf or suffix]")
+    p.add_argument("--to", required=True, metavar="VALUE", help="end value of --param")
+    p.add_argument("--ds", type=positive_float, default=0.02,
+                   help="first arclength step in the scaled variables (0.02)")
+    p.add_argument("--max-points", type=int, default=100, metavar="N", help="at most N points")
+    p.add_argument("--out", required=True, metavar="FILE.h5", help="the curve file")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=cmd_boundary)

@@ -195,6 +195,15 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
     if not paths:
         raise InputError("no input file")
     kinds = [file_kind(p) for p in paths]
+    curves = [p for p, (k, _) in zip(paths, kinds) if k == "boundary"]
+    if curves:        # boundary curves are drawn over the map they bound
+        rest = [(p, k) for p, k in zip(paths, kinds) if k[0] != "boundary"]
+        if len(rest) != 1 or rest[0][1] != ("sweep", "map") or figure not in (None, "map"):
+            raise InputError("boundary files are drawn over one map file (plot MAP.h5 "
+                             "CURVE.h5 ...)")
+        if xlim is not None or groups or all_peaks or overlay or rpm_axis:
+            raise InputError("the map figure with boundaries takes only --quantity")
+        return figure_map(rest[0][0], quantity=quantity or "regime", boundaries=curves, fig=fig)
     if figure is None:
         if len(paths) > 1 and any(k == "branch" for k, _ in kinds):
             figure = "branch"

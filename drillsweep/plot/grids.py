@@ -298,14 +298,43 @@ def _grid_title(grid: GridData, what: str) -> str:
     return f"{what}, " + ", ".join(parts)
 
 
-def figure_map(source, *, quantity: str = "regime", fig=None):
+def plot_boundaries(ax, grid: GridData, paths: Sequence) -> list:
+    """Boundary curves (``drillsweep boundary`` files) over a map, in the map's plotted units,
+    each drawn in its kind's line style; a curve in parameters the map does not have is refused.
+    Returns the legend keys (one per kind)."""
+    from ..store import read_boundary
+
+    dims = [a.dimension for a in grid.axes]
+    factor = [float(a.plot_values[0] / a.values[0]) for a in grid.axes]
+    styles = {"G": "-", "NS": "--", "SO": ":", "F": "-.", "PD": (0, (5, 1, 1, 1))}
+    lines, labelled = [], set()
+    for path in paths:
+        c = read_boundary(path)
+        names = (c["attrs"]["param_1"], c["attrs"]["param_2"])
+        if set(names) != set(dims):
+            raise InputError(f"{_short(str(path))} is a curve in {names[0]}, {names[1]}; the map "
+                             f"is in {dims[0]}, {dims[1]}")
+        values = {names[0]: c["parameter_1"], names[1]: c["parameter_2"]}
+        kind = c["attrs"]["special"]
+        (line,) = ax.plot(values[dims[1]] * factor[1], values[dims[0]] * factor[0], color="k",
+                          linestyle=styles.get(kind, "-"), linewidth=1.6,
+                          label=f"{kind}: {c['attrs'].get('special_name', kind)}",
+                          gid=f"boundary_{kind}")
+        if kind not in labelled:          # one legend key per kind
+            lines.append(line)
+            labelled.add(kind)
+    return lines
+
+
+def figure_map(source, *, quantity: str = "regime", boundaries: Sequence = (), fig=None):
     """The regime map of a ``map`` file: WOB (y) against rotary speed (x), or any two parameters
     (y: the first axis, x: the second), in the unit typed (lbf, RPM) where the file has it.
 
     Cells are coloured by ``quantity``: ``"regime"`` (normal / stick-slip / bit-bounce / both,
     :data:`REGIMES`), ``"severity"`` (with a colour bar) or ``"attractor_class"``; failed points
     are hatched grey, points not computed light grey; labelled contours of the stick-slip
-    severity (phidot_max - phidot_min) / (2 omega_mr) at 0.5, 1, 1.5, 2 where present.
+    severity (phidot_max - phidot_min) / (2 omega_mr) at 0.5, 1, 1.5, 2 where present; the
+    ``boundaries`` (boundary files) drawn over it (:func:`plot_boundaries`).
 
     Args:
         source: a map file path or :class:`GridData` (:func:`read_grid`).
@@ -316,6 +345,7 @@ def figure_map(source, *, quantity: str = "regime", fig=None):
     fig = _new_figure(fig, (9.0, 6.0))
     ax = fig.add_subplot()
     drawn = plot_map(ax, grid, quantity)
+    drawn["handles"] = drawn["handles"] + plot_boundaries(ax, grid, boundaries)
     what = {"regime": "Regime map", "severity": "Stick-slip severity map",
             "attractor_class": "Attractor classes"}[quantity]
     fig.suptitle(_grid_title(grid, what), fontsize="large")

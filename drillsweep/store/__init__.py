@@ -36,6 +36,7 @@ from .read import (
     describe_state,
     file_kind,
     load_sweep,
+    read_boundary,
     read_branch,
     read_runs,
     read_sweep,
@@ -45,6 +46,7 @@ from .read import (
 )
 from .summary import summarize
 from .variables import (
+    BOUNDARY_VARIABLES,
     BRANCH_VARIABLES,
     CATALOGUE_VARIABLES,
     CLASS_VARIABLES,
@@ -78,12 +80,13 @@ from .write import (
     trajectory_attrs,
     write_attractors,
     write_basin_entropy,
+    write_boundary,
     write_branch,
     write_catalogue,
     write_trajectory,
 )
 
-__all__ = ["BRANCH_VARIABLES", "CATALOGUE_VARIABLES", "CLASS_VARIABLES", "COMPRESSION",
+__all__ = ["BOUNDARY_VARIABLES", "BRANCH_VARIABLES", "CATALOGUE_VARIABLES", "CLASS_VARIABLES", "COMPRESSION",
            "DECIDE_VARIABLES", "ENTROPY_PREFIX", "GRID_SWEEPS", "MAP_VARIABLES",
            "NONDETERMINISTIC", "REGIME_MEANINGS", "SECTION_COLUMNS", "SECTION_KEEP",
            "SECTION_QUANTITIES", "SHOOT_VARIABLES", "STATE_NAMES", "STATUS_MEANINGS",
@@ -91,7 +94,7 @@ __all__ = ["BRANCH_VARIABLES", "CATALOGUE_VARIABLES", "CLASS_VARIABLES", "COMPRE
            "GridData", "GroupLayout", "SweepData", "SweepFile", "SweepLine", "TrajectoryData",
            "attach", "check_writable", "class_meanings", "create_catalogue", "decision_meanings",
            "describe_state", "file_kind", "load_sweep", "make_scale", "merge_shards",
-           "read_basin_entropy", "read_branch", "read_grid", "read_runs", "read_sweep",
+           "read_basin_entropy", "read_boundary", "read_branch", "read_grid", "read_runs", "read_sweep",
            "read_trajectory", "refuse_existing", "results_file", "set_attrs", "shoot_meanings",
            "stretches", "summarize", "trajectory_attrs", "variables_of", "write_attractors",
-           "write_basin_entropy", "write_branch", "write_catalogue", "write_trajectory"]
+           "write_basin_entropy", "write_boundary", "write_branch", "write_catalogue", "write_trajectory"]

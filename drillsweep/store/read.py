@@ -23,7 +23,7 @@ import numpy as np
 
 from ..classify import CLASSES
 from ..errors import InputError
-from .variables import BRANCH_VARIABLES, SECTION_COLUMNS
+from .variables import BOUNDARY_VARIABLES, BRANCH_VARIABLES, SECTION_COLUMNS
 
 
 #: Metres to millimetres (x, x_dot and the gap are shown in mm, mm/s; the data stay SI).
@@ -446,6 +446,17 @@ def read_branch(path: str | os.PathLike) -> dict[str, object]:
         g = f["branch"]
         out = {name: g[name][()] for name in ("parameter", *BRANCH_VARIABLES) if name in g}
         out.setdefault("located", np.zeros(out["parameter"].shape, dtype=np.int8))  # files before located points
+        out["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
+    return out
+
+
+def read_boundary(path: str | os.PathLike) -> dict[str, object]:
+    """A boundary file's arrays and its group attributes (for plots and tests)."""
+    with h5py.File(path, "r") as f:
+        if f.attrs.get("kind") != "boundary":
+            raise InputError(f"{path} is not a boundary file (kind {f.attrs.get('kind')!r})")
+        g = f["boundary"]
+        out = {name: g[name][()] for name in ("parameter_1", "parameter_2", *BOUNDARY_VARIABLES)}
         out["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
     return out
 

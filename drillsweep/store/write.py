@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import InputError
 from .variables import (
+    BOUNDARY_VARIABLES,
     BRANCH_VARIABLES,
     CATALOGUE_VARIABLES,
     CLASS_VARIABLES,
@@ -476,6 +477,41 @@ def write_branch(path: str | os.PathLike, arrays: dict[str, np.ndarray], param: 
         ds.attrs["long_name"] = f"continuation parameter {param}"
         attach(ds, point)
         for name, (unit, long_name) in BRANCH_VARIABLES.items():
+            ds = g.create_dataset(name, data=arrays[name])
+            ds.attrs["units"] = unit
+            ds.attrs["long_name"] = long_name
+            second = comp if name == "section_point" else mult
+            attach(ds, point, *((second,) if ds.ndim == 2 else ()))
+
+    _atomic_write(path, overwrite, fill)
+
+
+# --- boundary curves (``boundary``) -------------------------------------------------------------
+
+def write_boundary(path: str | os.PathLike, arrays: dict[str, np.ndarray],
+                   params: tuple[str, str], units: tuple[str, str], spec: dict,
+                   attrs: dict[str, object], overwrite: bool = False) -> None:
+    """A special point's curve in two parameters: group ``boundary`` over a ``point`` dimension,
+    with both parameters, the section points over (``point``, ``component``) and the per-point
+    records; written atomically like a branch."""
+    from ..provenance import root_attributes
+
+    def fill(f: h5py.File) -> None:
+        set_attrs(f, root_attributes(spec, f"drillsweep boundary in {params[0]}, {params[1]}"))
+        f.attrs["kind"] = "boundary"
+        g = f.create_group("boundary")
+        set_attrs(g, attrs)
+        n = arrays["parameter_1"].shape[0]
+        point = make_scale(g, "point", np.arange(n), "1", "point along the curve")
+        comp = make_scale(g, "component", np.arange(4), "1",
+                          "0 x [m], 1 x_dot [m/s], 2 theta [rad], 3 phi_dot [rad/s]")
+        mult = make_scale(g, "multiplier", np.arange(4), "1", "multiplier index")
+        for k, (name, unit) in enumerate(zip(params, units), start=1):
+            ds = g.create_dataset(f"parameter_{k}", data=arrays[f"parameter_{k}"])
+            ds.attrs["units"] = unit
+            ds.attrs["long_name"] = f"parameter {name}"
+            attach(ds, point)
+        for name, (unit, long_name) in BOUNDARY_VARIABLES.items():
             ds = g.create_dataset(name, data=arrays[name])
             ds.attrs["units"] = unit
             ds.attrs["long_name"] = long_name
