@@ -127,7 +127,9 @@ def _progress(field: str):
             o = branch.orbits[k]
             mark = branch.special[k]
             mark = (f" {mark} ({SPECIAL_KINDS.get(mark, mark)}"
-                    f"{', located' if branch.located[k] else ''})" if mark else "")
+                    f"{', located' if branch.located[k] else ''}"
+                    f"{', a discontinuous bifurcation' if branch.jumps[k] else ''})"
+                    if mark else "")
             print(f"  {field} = {branch.values[k]:.8g}: |mu|max {o.max_multiplier:.6f}, "
                   f"x [{1e3 * o.x_min:.4g}, {1e3 * o.x_max:.4g}] mm, "
                   f"{'stable' if o.stable else 'unstable'}"

@@ -470,6 +470,7 @@ class Branch:
     orbits: list = field(default_factory=list)         # PeriodicOrbit per point
     special: list = field(default_factory=list)        # "" or a SPECIAL_KINDS key
     located: list = field(default_factory=list)        # 1: the point is the special point itself
+    jumps: list = field(default_factory=list)          # 1: a G / SO point where stability jumps
     tangent_dlambda: list = field(default_factory=list)
     stop_reason: str = ""
     reached: bool = False
@@ -495,6 +496,7 @@ class Branch:
             "bit_bounce": np.array([orb.bit_bounce for orb in o], dtype=np.int8),
             "special": np.array(self.special, dtype="S2"),
             "located": np.array(self.located, dtype=np.int8),
+            "stability_jump": np.array(self.jumps, dtype=np.int8),
             "tangent_dlambda": np.array(self.tangent_dlambda, dtype=float),
         }
 
@@ -694,7 +696,9 @@ def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, par
     jump). Special points (:data:`SPECIAL_KINDS`: F, PD, NS from the multipliers, G where the
     orbit starts or stops leaving the contact band, SO where it starts or stops sticking) found
     between two points are located on the arc between them (:meth:`_Continuation.locate`) and
-    become points of the branch themselves (``located``). It stops when lambda passes ``to``
+    become points of the branch themselves (``located``); a located G or SO point across which the
+    orbit's stability changes with no multiplier through the unit circle between is a
+    discontinuous bifurcation (``stability_jump``). It stops when lambda passes ``to``
     (the last point then corrected at lambda = to exactly), when the corrector fails at the
     smallest ds, when a parameter leaves the preset's validity, or after ``max_points``;
     ``stop_reason`` says which.
@@ -751,14 +755,21 @@ def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, par
                 return branch
             continue
         new = cont.orbit(rm, z_new, its)
-        unlocated = []
-        for kind in _specials(branch.orbits[-1], new, float(tan[4]), float(tan_new[4])):
-            found = cont.locate(kind, z, tan, step, branch.orbits[-1], new, float(tan_new[4]))
-            if found is None:
+        prev, unlocated = branch.orbits[-1], []
+        kinds = _specials(prev, new, float(tan[4]), float(tan_new[4]))
+        # stability changes across a grazing or a stick onset with no multiplier through the
+        # circle between: a discontinuous bifurcation (a multiplier jumps across it there)
+        jump = prev.stable != new.stable and not set(kinds) & {"F", "PD", "NS"}
+        found = []
+        for kind in kinds:
+            got_s = cont.locate(kind, z, tan, step, prev, new, float(tan_new[4]))
+            if got_s is None:
                 unlocated.append(kind)
-                continue
-            z_s, orbit_s, tan_s = found
-            _record(branch, orbit_s, z_s[4] * cont.lam_scale, tan_s, kind, located=True)
+            else:
+                found.append((float((got_s[0] - z) @ tan), kind, got_s))
+        for _, kind, (z_s, orbit_s, tan_s) in sorted(found, key=lambda f: f[0]):  # in arclength
+            _record(branch, orbit_s, z_s[4] * cont.lam_scale, tan_s, kind, located=True,
+                    jump=jump and kind in ("G", "SO"))
         _record(branch, new, z_new[4] * cont.lam_scale, tan_new, "".join(unlocated)[:2])
         closed = len(branch.values) > 3 and any(_passes(s, z, z_new) for s in starts)
         tan, z = tan_new, z_new
@@ -813,9 +824,10 @@ def _finish(branch: Branch, cont: _Continuation, z: np.ndarray, z_pred: np.ndarr
 
 
 def _record(branch: Branch, orbit: PeriodicOrbit, lam: float, tan: np.ndarray, special: str = "",
-            located: bool = False) -> None:
+            located: bool = False, jump: bool = False) -> None:
     branch.special.append(special)
     branch.located.append(int(located))
+    branch.jumps.append(int(jump))
     branch.values.append(float(lam))
     branch.orbits.append(orbit)
     branch.tangent_dlambda.append(float(tan[4]))

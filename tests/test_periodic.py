@@ -191,3 +191,6 @@ def test_a_stick_slip_orbit_converges_at_the_return_maps_noise_floor():
     orbit = r.periodic_orbit
     assert orbit.converged and orbit.crossings == 12 and orbit.stick_slip
     assert orbit.max_multiplier == pytest.approx(0.663525, abs=1e-5)
+    # the multipliers come from the periodic QR of the 12 one-passage factors: the stick phases'
+    # contraction appears as it is, not as the explicit product's roundoff (about 1e-16)
+    assert np.min(orbit.multipliers_abs) < 1e-30

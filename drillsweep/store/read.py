@@ -445,7 +445,8 @@ def read_branch(path: str | os.PathLike) -> dict[str, object]:
             raise InputError(f"{path} is not a branch file (kind {f.attrs.get('kind')!r})")
         g = f["branch"]
         out = {name: g[name][()] for name in ("parameter", *BRANCH_VARIABLES) if name in g}
-        out.setdefault("located", np.zeros(out["parameter"].shape, dtype=np.int8))  # files before located points
+        for name in ("located", "stability_jump"):      # files made before they were
+            out.setdefault(name, np.zeros(out["parameter"].shape, dtype=np.int8))
         out["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
     return out
 

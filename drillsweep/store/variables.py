@@ -226,6 +226,9 @@ BRANCH_VARIABLES = {   # name: (units, long_name); the parameter's own unit is f
                       "of the contact band, SO stick onset; the point itself where located is 1, "
                       "else between this point and the previous; empty none")),
     "located": ("1", "1 if this point is the special point, located on the arc to tolerance"),
+    "stability_jump": ("1", ("1 at a located grazing or stick onset across which the stability "
+                             "changes with no multiplier through the unit circle: a "
+                             "discontinuous bifurcation")),
     "tangent_dlambda": ("1", "parameter component of the unit tangent (scaled)"),
 }
 
