@@ -194,6 +194,53 @@ def cmd_boundary(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_switch(args: argparse.Namespace) -> int:
+    import json
+
+    from .boundary import start_from_branch
+    from .params import Params
+    from .periodic import switch_branch
+    from .settings import Settings
+    from .store import check_writable, read_branch, refuse_existing, write_branch
+
+    try:
+        source = read_branch(args.branch)
+    except OSError as exc:
+        raise InputError(f"--branch {args.branch}: cannot read it ({exc})") from None
+    attrs = source["attrs"]
+    field = str(attrs["param"])
+    name = next(n for n, (f, _) in PARAMS.items() if f == field)
+    stop = _parameter_value(name, args.to, "--to")
+    row, _ = start_from_branch(source, args.point, "PD")
+    refuse_existing(args.out, args.overwrite)
+    check_writable(args.out)
+    params = Params(**json.loads(attrs["params_json"]))
+    params = params.replace(**{field: float(source["parameter"][row])})
+    settings = Settings(**json.loads(attrs["settings_json"]))
+    progress = None if args.quiet else _progress(field)
+    branch = switch_branch(params, settings, field, source["section_point"][row],
+                           int(attrs["crossings"]), stop, ds=args.ds,
+                           max_points=args.max_points, progress=progress)
+    spec = {"kind": "branch", "switched_from": str(args.branch), "point": row, "param": field,
+            "to": stop, "ds": args.ds, "max_points": args.max_points, "params": params.to_dict(),
+            "settings": settings.to_dict()}
+    battrs = {"param": field, "crossings": branch.crossings, "stop_reason": branch.stop_reason,
+              "reached": int(branch.reached), "closed": int(branch.closed),
+              "switched_from": str(args.branch), "point": row,
+              "params_json": attrs["params_json"], "settings_json": attrs["settings_json"],
+              "rtol": settings.rtol, "atol": settings.atol, "ds": args.ds,
+              "method": settings.method}
+    write_branch(args.out, branch.arrays(), field, UNITS[field], spec, battrs,
+                 overwrite=args.overwrite)
+    print(f"drillsweep switch: period-{branch.crossings} branch, {len(branch.values)} points in "
+          f"{field} from {branch.values[0]:g} to {branch.values[-1]:g}; {branch.stop_reason}; "
+          f"wrote {args.out}")
+    if not (branch.reached or branch.closed):
+        print(f"error: the branch stopped early: {branch.stop_reason}", file=sys.stderr)
+        return EXIT_FAILED_POINTS
+    return EXIT_OK
+
+
 def _curve_progress(first: str, second: str):
     def show(curve) -> None:
         a, b = curve.values[-1]
@@ -202,7 +249,7 @@ def _curve_progress(first: str, second: str):
 
 
 def add_commands(sub) -> None:
-    """Register ``continue`` and ``boundary``."""
+    """Register ``continue``, ``boundary`` and ``switch``."""
     p = sub.add_parser("continue", help="follow a periodic orbit in one parameter (pseudo-"
                                         "arclength continuation, with stability)",
                        description="Shoot the periodic orbit of a simulation at --from, then follow "
@@ -253,3 +300,22 @@ def add_commands(sub) -> None:
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=cmd_boundary)
+
+    p = sub.add_parser("switch", help="the period-doubled branch born at a PD point of a branch "
+                                      "(branch switching)",
+                       description="Start the period-2p branch at a located period doubling (PD) "
+                                   "of a continue branch and follow it towards --to (the side "
+                                   "where it exists). Exit 0 when it reached --to or closed, 3 "
+                                   "when it stopped early (saved).")
+    p.add_argument("--branch", required=True, metavar="BRANCH.h5", help="a continue file")
+    p.add_argument("--point", type=int, default=None, metavar="K",
+                   help="the located PD point (default: the branch's first)")
+    p.add_argument("--to", required=True, metavar="VALUE",
+                   help="end value, in the branch parameter's SI unit")
+    p.add_argument("--ds", type=positive_float, default=0.02,
+                   help="first arclength step in the scaled variables (0.02)")
+    p.add_argument("--max-points", type=int, default=200, metavar="N", help="at most N points")
+    p.add_argument("--out", required=True, metavar="FILE.h5", help="the new branch file")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=cmd_switch)

@@ -795,6 +795,49 @@ def _passes(z0: np.ndarray, a: np.ndarray, b: np.ndarray) -> bool:
     return float(np.linalg.norm(w - t * seg)) < CLOSE_FRACTION * float(np.linalg.norm(seg))
 
 
+def switch_branch(params: Params, settings: Settings, param: str, u, crossings: int, to: float,
+                  ds: float | None = None, max_points: int = 200, progress=None) -> Branch:
+    """The period-doubled branch born at a PD point: the orbit through section point u with
+    ``crossings`` passages at ``params`` (its parameter ``param`` at the PD point, e.g. a located
+    PD point of a branch), continued with twice the crossings towards ``to``.
+
+    At a PD point of P^p the orbit is a branch point of P^2p (its multiplier -1 is +1 there), and
+    the doubled orbits leave it along the eigenvector v of that multiplier, with no first-order
+    change of the parameter. The first point of the new branch is corrected from the branch
+    point plus ds along (v, 0), on the hyperplane normal to it, which the period-p branch meets
+    only at the branch point (ds halved up to 8 times if that fails or lands on the period-p
+    orbit); from there :func:`continue_orbit` follows it. An InputError when no multiplier is
+    near -1 or no doubled orbit is found."""
+    lam = float(getattr(params, param))
+    cont = _Continuation(params, settings, param, 2 * crossings)
+    prob = cont.problem(lam)
+    u = np.asarray(u, dtype=np.float64)
+    rm = prob.evaluate(u, crossings)
+    if not rm.ok:
+        raise InputError(f"the return map failed at the PD point ({_map_failure(rm, crossings)})")
+    mu, vec = np.linalg.eig(rm.jacobian * cont.scales[None, :] / cont.scales[:, None])
+    near = int(np.argmin(np.abs(mu + 1.0)))
+    if abs(mu[near] + 1.0) > 0.1:
+        raise InputError(f"not a period doubling: the multiplier nearest -1 is {mu[near]:.4g}")
+    v = np.real(vec[:, near])
+    t0 = np.r_[v / np.linalg.norm(v), 0.0]
+    z0 = np.r_[u / cont.scales, lam / cont.lam_scale]
+    step = ds if ds is not None else 0.02
+    for _ in range(8):
+        got = cont.correct(z0 + step * t0, t0, step)
+        if got is not None:
+            z, rm2, _, its = got
+            at = cont.problem(z[4] * cont.lam_scale)
+            half = at.evaluate(z[:4] * cont.scales, crossings, False)
+            if half.ok and at.scaled_norm(half.point - z[:4] * cont.scales) > 100.0 * at.tolerance:
+                start = params.replace(**{param: float(z[4] * cont.lam_scale)})
+                return continue_orbit(cont.orbit(rm2, z, its), start, settings, param, to, ds=ds,
+                                      max_points=max_points, progress=progress)
+        step *= DS_SHRINK
+    raise InputError(f"branch switching at the PD point ({param} = {lam:.8g}) found no "
+                     f"period-{2 * crossings} orbit beside it")
+
+
 def _finish(branch: Branch, cont: _Continuation, z: np.ndarray, z_pred: np.ndarray,
             to: float) -> Branch:
     """The last point at lambda = to: shoot there from the interpolated predictor."""

@@ -283,3 +283,37 @@ def test_a_map_with_shoot_counts_its_exact_orbits(tmp_path):
     info = drillsweep("info", "m.h5", "--json", cwd=tmp_path)
     group = json.loads(info.stdout)["groups"][0]
     assert group["exact_orbits"] >= 1 and group["done"] == 4
+
+
+def test_switch_starts_the_period_doubled_branch_at_a_pd_point(tmp_path):
+    """At 5000 lbf the bouncing period-1 orbit doubles its period near 8.229 rad/s going down;
+    the switched branch has 2 crossings, starts at the PD point, and its points are fixed
+    points of P^2 that P^1 does not fix (a new orbit, not the old one traversed twice)."""
+    out = tmp_path / "b.h5"
+    proc = drillsweep("continue", "--scenario", "frequency-sweep", "--wob", "5000", "--param",
+                      "rpm", "--from", "200", "--to", "70", "--quiet", "--out", str(out),
+                      cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    b = read_branch(out)
+    k = [s.decode() for s in b["special"]].index("PD")
+    doubled = tmp_path / "b2.h5"
+    proc = drillsweep("switch", "--branch", str(out), "--to", "7.8", "--quiet", "--out",
+                      str(doubled), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    d = read_branch(doubled)
+    assert d["attrs"]["crossings"] == 2 and d["attrs"]["point"] == k
+    assert d["parameter"][0] == pytest.approx(b["parameter"][k], rel=1e-4)
+    from drillsweep.simulate import resolve
+    from drillsweep.units import parse_force
+
+    params, settings = resolve("frequency-sweep", F_b=parse_force("5000"))
+    j = len(d["parameter"]) // 2
+    prob = PO.Problem(params.replace(omega_mr=float(d["parameter"][j])), settings)
+    u = d["section_point"][j]
+    twice, once = prob.evaluate(u, 2, False), prob.evaluate(u, 1, False)
+    # the return map's noise on bouncing orbits (the printed torque jump) is 10-200 rtol
+    assert prob.scaled_norm(twice.point - u) < 10 * prob.tolerance
+    assert prob.scaled_norm(once.point - u) > 1e3 * prob.tolerance
+    proc = drillsweep("switch", "--branch", str(doubled), "--to", "7", "--out",
+                      str(tmp_path / "x.h5"), cwd=tmp_path)
+    assert proc.returncode == 2 and "no located PD point" in proc.stderr
