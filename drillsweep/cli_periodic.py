@@ -23,6 +23,7 @@ from .options import (
     EXIT_FAILED_POINTS,
     EXIT_OK,
     add_integration_options,
+    add_phi_mr0,
     add_model_options,
     integration_changes,
     model_changes,
@@ -73,7 +74,8 @@ def cmd_continue(args: argparse.Namespace) -> int:
     params, settings = resolve(args.scenario, **model_changes(args))
     params = params.replace(**{field: start})
     settings = settings.replace(**{**integration_changes(args), "classify": True})
-    run = simulate(params, settings=settings, initial_state=args.ic or (0.0, 0.0, 0.0, 0.0))
+    run = simulate(params, settings=settings, initial_state=args.ic or (0.0, 0.0, 0.0, 0.0),
+                   phi_mr0=args.phi_mr0)
     if not run.ok:
         raise InputError(f"the seed simulation at {args.param} = {args.start} failed: "
                          f"{run.status.message}")
@@ -86,7 +88,8 @@ def cmd_continue(args: argparse.Namespace) -> int:
                             max_points=args.max_points, progress=progress)
     spec = {"kind": "branch", "scenario": args.scenario, "param": field, "from": start, "to": stop,
             "ds": args.ds, "max_points": args.max_points, "params": params.to_dict(),
-            "settings": run.settings.to_dict(), "initial_state": list(run.initial_state)}
+            "settings": run.settings.to_dict(), "initial_state": list(run.initial_state),
+            "phi_mr0": run.phi_mr0}
     write_branch(args.out, branch.arrays(), field, {"l_dp": "m", "omega_mr": "rad/s",
                                                      "F_b": "N"}[field], spec,
                  _branch_attrs(branch, orbit, run, args), overwrite=args.overwrite)
@@ -109,6 +112,7 @@ def _branch_attrs(branch, orbit, run, args) -> dict[str, object]:
             "params_json": canonical_json(run.params.to_dict()),
             "settings_json": canonical_json(run.settings.to_dict()),
             "seed_json": canonical_json({"initial_state": list(run.initial_state),
+                                         "phi_mr0": run.phi_mr0,
                                          "t_end": run.settings.t_end,
                                          "transient": run.settings.transient,
                                          "section_point": list(orbit.seed),
@@ -271,6 +275,7 @@ def add_commands(sub) -> None:
     p.add_argument("--max-points", type=int, default=200, metavar="N", help="at most N points")
     p.add_argument("--ic", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
                    help="initial state of the seed simulation (SI; default zeros)")
+    add_phi_mr0(p)
     p.add_argument("--out", required=True, metavar="FILE.h5", help="the branch file")
     p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")

@@ -7,7 +7,8 @@ import sys
 
 from .errors import InputError
 from .options import (
-    EXIT_FAILED_POINTS, EXIT_OK, add_integration_options, add_model_options, decided_span,
+    EXIT_FAILED_POINTS, EXIT_OK, add_integration_options, add_model_options, add_phi_mr0,
+    decided_span,
     emit_json, integration_changes, model_changes, non_negative_float, positive_float, state_tuple,
 )
 
@@ -26,6 +27,7 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
     add_integration_options(p)
     p.add_argument("--ic", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
                    help="initial state in SI (m, m/s, rad, rad/s); default zeros")
+    add_phi_mr0(p)
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.add_argument("--save", default=None, metavar="FILE.h5",
                    help="write the sampled trajectory to HDF5")
@@ -73,7 +75,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         check_writable(args.save)
     sampling = dict(sample_dt=args.sample_dt, sample_from=args.sample_from) if args.save else {}
     result = run(params, settings=settings, initial_state=args.ic or (0.0, 0.0, 0.0, 0.0),
-                 **sampling)
+                 phi_mr0=args.phi_mr0, **sampling)
     if args.save:
         _save_trajectory(args, result)
     orbit = result.periodic_orbit

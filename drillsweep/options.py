@@ -57,6 +57,18 @@ def non_negative_float(text: str) -> float:
 
 
 @argtype
+def finite_float(text: str) -> float:
+    return parse_number(text)
+
+
+def add_phi_mr0(p) -> None:
+    """``--phi-mr0``: the rotary-table angle at t = 0 beside ``--ic`` (a stored state restarts
+    exactly only with its table angle, e.g. a sweep point's final state and phi_mr_end)."""
+    p.add_argument("--phi-mr0", type=finite_float, default=0.0, metavar="RAD",
+                   help="rotary-table angle phi_mr at t = 0 [rad] (default 0)")
+
+
+@argtype
 def state_tuple(text: str) -> tuple[float, float, float, float]:
     parts = text.split(",")
     if len(parts) != 4:

@@ -278,3 +278,19 @@ def test_main_simulate_in_process(capsys):
     r = simulate("stick-slip", t_end=3.0, transient=1.0)
     assert out["final_state"] == [float(v) for v in r.final_state]
     assert out["stick_slip"] is r.stick_slip
+
+
+def test_simulate_phi_mr0_restarts_a_state_with_its_table_angle(tmp_path):
+    """--ic with --phi-mr0 is the Python API's (initial_state, phi_mr0): a stored state (a run's
+    final state and table angle) restarts where it was, and without the angle it does not."""
+    first = simulate("stick-slip", t_end=20.0, transient=10.0)
+    state = ",".join(repr(float(v)) for v in first.final_state)
+    args = ["simulate", "--scenario", "stick-slip", "--t-end", "10", "--transient", "0",
+            "--ic", state]
+    cli = ok_json(*args, "--phi-mr0", repr(first.phi_mr_end), cwd=tmp_path)
+    api = simulate("stick-slip", t_end=10.0, transient=0.0, initial_state=first.final_state,
+                   phi_mr0=first.phi_mr_end)
+    assert cli["phi_mr0"] == first.phi_mr_end
+    assert cli["x_max"] == api.x_max and cli["phidot_max"] == api.phidot_max
+    without = ok_json(*args, cwd=tmp_path)
+    assert without["x_max"] != api.x_max
