@@ -341,7 +341,7 @@ def _shoot(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
             return _failure(f"{why}; residual {r:.3g} after {it} iterations", p, u, r, it, tol,
                             seed, time.perf_counter() - start, rhs)
         u, rm, r = trial, rm_t, r_t
-        sticks = sticks or bool(rm.obs[K.O_STICK_FLAG])
+        sticks = bool(rm.obs[K.O_STICK_FLAG])      # the current iterate's orbit, not any before
     why = "orbit sticks: stiff; " if sticks else ""
     return _failure(f"{why}no convergence in {MAX_ITERATIONS} iterations (residual {r:.3g}, "
                     f"tolerance {tol:.3g})", p, u, r, MAX_ITERATIONS, tol, seed,
