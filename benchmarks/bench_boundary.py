@@ -38,6 +38,7 @@ sys.path.insert(0, str(ROOT))
 from drillsweep import boundary as B
 from drillsweep import periodic as PO
 from drillsweep.errors import InputError
+from drillsweep.settings import SPECIAL_KINDS
 from drillsweep.simulate import simulate
 from drillsweep.store import read_grid
 from drillsweep.units import N_PER_LBF, RAD_S_PER_RPM
@@ -236,7 +237,7 @@ def _write(path: Path, c) -> None:
     from drillsweep.store import write_boundary
 
     write_boundary(path, c.arrays(), c.params, ("rad/s", "N"), {"kind": "boundary"},
-                   {"special": c.kind, "special_name": PO.SPECIAL_KINDS[c.kind],
+                   {"special": c.kind, "special_name": SPECIAL_KINDS[c.kind],
                     "param_1": c.params[0], "param_2": c.params[1], "crossings": c.crossings,
                     "stop_reason": c.stop_reason, "params_json": json.dumps({})})
 

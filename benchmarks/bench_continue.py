@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from drillsweep import periodic as PO
+from drillsweep.settings import SPECIAL_KINDS
 from drillsweep.simulate import simulate
 from drillsweep.units import RAD_S_PER_RPM
 
@@ -50,7 +51,7 @@ def branch_rows() -> tuple[list[str], PO.Branch, float]:
         if kind:
             o = branch.orbits[k]
             rows.append(f"| {k} | {branch.values[k]:.7f} | {branch.values[k] / RAD_S_PER_RPM:.4f} "
-                        f"| {kind} ({PO.SPECIAL_KINDS.get(kind, kind)}) | "
+                        f"| {kind} ({SPECIAL_KINDS.get(kind, kind)}) | "
                         f"{'yes' if branch.located[k] else 'no'} | {o.max_multiplier:.6f} | "
                         f"{'yes' if o.stable else 'no'} |")
     return rows, branch, cpu

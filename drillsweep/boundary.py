@@ -39,12 +39,11 @@ from .periodic import (
     DS_MIN_FACTOR,
     DS_SHRINK,
     MIN_TURN_COS,
-    SPECIAL_KINDS,
     Problem,
     ReturnMap,
     _pairs,
 )
-from .settings import Settings
+from .settings import SPECIAL_KINDS, Settings
 
 #: The kinds a boundary can follow (every kind a branch locates).
 KINDS = tuple(SPECIAL_KINDS)

@@ -122,7 +122,7 @@ def _branch_attrs(branch, orbit, run, args) -> dict[str, object]:
 
 
 def _progress(field: str):
-    from .periodic import SPECIAL_KINDS
+    from .settings import SPECIAL_KINDS
 
     shown = [0]
 
@@ -152,7 +152,7 @@ def cmd_boundary(args: argparse.Namespace) -> int:
     import json
 
     from .boundary import describe, follow, start_from_branch
-    from .periodic import SPECIAL_KINDS
+    from .settings import SPECIAL_KINDS
     from .params import Params
     from .settings import Settings
     from .store import check_writable, read_branch, refuse_existing, write_boundary
@@ -185,7 +185,8 @@ def cmd_boundary(args: argparse.Namespace) -> int:
             "settings": settings.to_dict()}
     write_boundary(args.out, curve.arrays(), curve.params,
                    (UNITS[curve.params[0]], UNITS[curve.params[1]]), spec,
-                   {"special": kind, "special_name": SPECIAL_KINDS[kind], "param_1": first, "param_2": field,
+                   {"special": kind, "special_name": SPECIAL_KINDS[kind], "param_1": first,
+                    "param_2": field,
                     "crossings": curve.crossings, "stop_reason": curve.stop_reason,
                     "reached": int(curve.reached), "branch": str(args.branch), "point": row,
                     "params_json": attrs["params_json"], "settings_json": attrs["settings_json"],

@@ -451,9 +451,6 @@ MIN_TURN_COS = math.cos(math.radians(MAX_TURN_DEG))
 CLOSE_FRACTION = 0.1
 #: A multiplier counts as complex when |Im mu| > COMPLEX_TOL |mu|.
 COMPLEX_TOL = 1e-8
-#: The kinds of special point a branch marks (:func:`_specials`), in the order they are looked for.
-SPECIAL_KINDS = {"F": "fold", "PD": "period doubling", "NS": "Neimark-Sacker",
-                 "G": "grazing of the contact band", "SO": "stick onset"}
 #: A special point is located on the arc between the two points that bracket it by regula falsi
 #: (Illinois) on its test function, to an arclength bracket below the corrector's tolerance, in
 #: at most this many corrections.
@@ -468,7 +465,7 @@ class Branch:
     crossings: int
     values: list = field(default_factory=list)         # lambda [SI]
     orbits: list = field(default_factory=list)         # PeriodicOrbit per point
-    special: list = field(default_factory=list)        # "" or a SPECIAL_KINDS key
+    special: list = field(default_factory=list)        # "" or a settings.SPECIAL_KINDS key
     located: list = field(default_factory=list)        # 1: the point is the special point itself
     jumps: list = field(default_factory=list)          # 1: a G / SO point where stability jumps
     tangent_dlambda: list = field(default_factory=list)
@@ -693,8 +690,9 @@ def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, par
     return map), a Newton corrector on (F, tangent . (z - z_pred)) = 0, and ds adapted to the
     corrector's iterations. Orbits through stick phases and through contact loss are followed
     like any other (the return map's Jacobian carries the saltation term at the printed torque
-    jump). Special points (:data:`SPECIAL_KINDS`: F, PD, NS from the multipliers, G where the
-    orbit starts or stops leaving the contact band, SO where it starts or stops sticking) found
+    jump). Special points (:data:`drillsweep.settings.SPECIAL_KINDS`: F, PD, NS from the
+    multipliers, G where the orbit starts or stops leaving the contact band, SO where it starts
+    or stops sticking) found
     between two points are located on the arc between them (:meth:`_Continuation.locate`) and
     become points of the branch themselves (``located``); a located G or SO point across which the
     orbit's stability changes with no multiplier through the unit circle between is a

@@ -202,3 +202,9 @@ def kernel_params(c: Coefficients, phi_mr0: float = 0.0, transition: str = "prin
     p[K.P_ETA] = c.eta
     p[K.P_CONTINUOUS] = 1.0 if transition == "continuous" else 0.0
     return p
+
+
+#: The kinds of special point a continued branch marks (drillsweep.periodic), in the order they
+#: are looked for; here, beside the other shared names, so plots name them without the kernel.
+SPECIAL_KINDS = {"F": "fold", "PD": "period doubling", "NS": "Neimark-Sacker",
+                 "G": "grazing of the contact band", "SO": "stick onset"}

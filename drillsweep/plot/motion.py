@@ -12,6 +12,7 @@ import numpy as np
 
 from ..classify import CLASSES
 from ..errors import InputError
+from ..settings import SPECIAL_KINDS
 from ..store.read import (
     COORD_LABEL,
     MM_PER_M,
@@ -351,8 +352,11 @@ def figure_branch(paths: Sequence[str | os.PathLike], groups: Sequence[str] | No
     handles, _ = ax.get_legend_handles_labels()
     handles += [Line2D([], [], color="black", linestyle="-", label="stable"),
                 Line2D([], [], color="black", linestyle="--", label="unstable")]
+    present = {s.decode() if isinstance(s, bytes) else str(s)
+               for _, b in branches for s in b["special"]}
     handles += [Line2D([], [], linestyle="none", marker=m, markerfacecolor="white",
-                       markeredgecolor="black", label=n) for n, m in SPECIAL_MARKERS.items()]
+                       markeredgecolor="black", label=f"{n} {SPECIAL_KINDS[n]}")
+                for n, m in SPECIAL_MARKERS.items() if n in present]     # the kinds drawn
     ax.legend(handles=handles, fontsize=8, loc="best")
     b0 = branches[0][1]["attrs"]
     ax.set_title(f"periodic orbits continued in {param} ({b0.get('scenario', '')}, "

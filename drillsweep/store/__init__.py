@@ -86,15 +86,16 @@ from .write import (
     write_trajectory,
 )
 
-__all__ = ["BOUNDARY_VARIABLES", "BRANCH_VARIABLES", "CATALOGUE_VARIABLES", "CLASS_VARIABLES", "COMPRESSION",
-           "DECIDE_VARIABLES", "ENTROPY_PREFIX", "GRID_SWEEPS", "MAP_VARIABLES",
+__all__ = ["BOUNDARY_VARIABLES", "BRANCH_VARIABLES", "CATALOGUE_VARIABLES", "CLASS_VARIABLES",
+           "COMPRESSION", "DECIDE_VARIABLES", "ENTROPY_PREFIX", "GRID_SWEEPS", "MAP_VARIABLES",
            "NONDETERMINISTIC", "REGIME_MEANINGS", "SECTION_COLUMNS", "SECTION_KEEP",
            "SECTION_QUANTITIES", "SHOOT_VARIABLES", "STATE_NAMES", "STATUS_MEANINGS",
            "SWEEP_VARIABLES", "TRAJECTORY_COLUMNS", "AttractorCatalogue", "Coord", "GridAxis",
            "GridData", "GroupLayout", "SweepData", "SweepFile", "SweepLine", "TrajectoryData",
            "attach", "check_writable", "class_meanings", "create_catalogue", "decision_meanings",
            "describe_state", "file_kind", "load_sweep", "make_scale", "merge_shards",
-           "read_basin_entropy", "read_boundary", "read_branch", "read_grid", "read_runs", "read_sweep",
-           "read_trajectory", "refuse_existing", "results_file", "set_attrs", "shoot_meanings",
-           "stretches", "summarize", "trajectory_attrs", "variables_of", "write_attractors",
-           "write_basin_entropy", "write_boundary", "write_branch", "write_catalogue", "write_trajectory"]
+           "read_basin_entropy", "read_boundary", "read_branch", "read_grid", "read_runs",
+           "read_sweep", "read_trajectory", "refuse_existing", "results_file", "set_attrs",
+           "shoot_meanings", "stretches", "summarize", "trajectory_attrs", "variables_of",
+           "write_attractors", "write_basin_entropy", "write_boundary", "write_branch",
+           "write_catalogue", "write_trajectory"]
