@@ -7,7 +7,7 @@ state at the last speed before it, the orbit there shot and continued in the swe
         shoot its orbit and (with --to) continue it to OMEGA, writing a branch file.
     python benchmarks/fig15_branches.py hop SWEEP.h5 GROUP INDEX OMEGA... [--t-end S]
         run at each OMEGA from the final state of sweep point INDEX (the sweep's own hand-over).
-    python benchmarks/fig15_branches.py follow SWEEP.h5 GROUP INDEX START STOP STEP
+    python benchmarks/fig15_branches.py follow SWEEP.h5 GROUP INDEX START STOP STEP [--shoot]
         a finer followed sweep START..STOP [rad/s] from the final state of sweep point INDEX.
     python benchmarks/fig15_branches.py figure B.h5... F.h5 FINE_UP.h5 FINE_DOWN.h5 --group G --out P.png
         the branch figure with the up and down sweeps (coarse first, then finer) told apart.
@@ -120,7 +120,16 @@ def cmd_follow(args) -> int:
     for omega in np.linspace(args.start, args.stop, n):
         params, settings = line_params(line, omega)
         run = simulate(params, settings=settings, initial_state=y, phi_mr0=phi0)
-        print(f"  omega {omega:.4f}: {describe(run)}", flush=True)
+        line_out = f"  omega {omega:.4f}: {describe(run)}"
+        if args.shoot:
+            orbit = shoot_from_result(run)
+            if orbit.converged:
+                mu = orbit.multipliers[np.argmax(np.abs(orbit.multipliers))]
+                line_out += (f"; orbit p{orbit.crossings} |mu|max {abs(mu):.5f} "
+                             f"(mu {mu.real:+.4f}{mu.imag:+.4f}i)")
+            else:
+                line_out += "; no orbit"
+        print(line_out, flush=True)
         y, phi0 = run.handover()
     return 0
 
@@ -194,6 +203,7 @@ def main(argv=None) -> int:
     f.add_argument("sweep"); f.add_argument("group"); f.add_argument("index", type=int)
     f.add_argument("start", type=float); f.add_argument("stop", type=float)
     f.add_argument("step", type=float)
+    f.add_argument("--shoot", action="store_true", help="also shoot the orbit at each speed")
     g = sub.add_parser("figure")
     g.add_argument("files", nargs="+"); g.add_argument("--group", required=True)
     g.add_argument("--xlim"); g.add_argument("--ylim"); g.add_argument("--title")
