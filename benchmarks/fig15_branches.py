@@ -36,7 +36,6 @@ def line_params(line, omega: float, t_end: float = 1500.0, transient: float = 14
 
 def describe(run) -> str:
     a = run.attractor
-    m = run.metrics if hasattr(run, "metrics") else None
     return (f"x_peak_max {1e3 * run.x_peak_max:.3f} mm, gap_min {1e3 * run.gap_min:+.3f} mm, "
             f"class {a.kind} (period {a.period}), lyapunov {a.lyapunov:+.3f}, "
             f"bit_bounce {int(run.bit_bounce)}, stick_slip {int(run.stick_slip)}")
