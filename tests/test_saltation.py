@@ -68,3 +68,48 @@ def test_the_tangent_exponent_agrees_with_two_trajectories_on_a_bouncing_point()
     assert r.bit_bounce and r.n_contact_losses > 50
     assert r.attractor.kind == "chaotic" and two.value > 0.1
     assert abs(r.lyapunov - two.value) < 3.0 * math.hypot(r.attractor.lyapunov_stderr, two.stderr)
+
+
+def test_at_the_default_tolerance_the_bouncing_jacobian_is_the_tight_finite_difference():
+    """The return map steps onto the torque jump (returnmap.step_to_band) instead of over it, so
+    its Jacobian at the default rtol 1e-8 is the derivative of the map: the multipliers of the
+    period-1 bouncing orbit at 4000 m, 5000 lbf, 120 RPM equal those of central differences at
+    rtol 1e-10 to 1e-4 (measured 3e-5; stepping over the jump they were 1.2e-3 off,
+    benchmarks/RESULTS.md "Floquet multipliers")."""
+    p, s = resolve("frequency-sweep", None, F_b=5000.0 * LBF, omega_mr=120.0 * RPM, l_dp=4000.0)
+    s = s.replace(t_end=1500.0, transient=1400.0, classify=True)
+    run = simulate(p, settings=s, tangent=False)
+    prob = PO.Problem(p, s)
+    orbit = PO._shoot(prob, np.asarray(run.sections[-1, 1:], dtype=float), 1)
+    assert orbit.converged and orbit.bit_bounce
+    mu = np.sort_complex(np.linalg.eigvals(prob.evaluate(orbit.section_point, 1).jacobian))
+    tight = PO.Problem(p, s.replace(rtol=1e-10, atol=1e-12))
+    u, F = orbit.section_point, np.empty((4, 4))
+    for j in range(4):
+        d = 1e-3 * tight.scales[j]
+        up, dn = u.copy(), u.copy()
+        up[j] += d
+        dn[j] -= d
+        F[:, j] = (tight.evaluate(up, 1, False).point - tight.evaluate(dn, 1, False).point) / (2 * d)
+    mu_fd = np.sort_complex(np.linalg.eigvals(F))
+    assert np.max(np.abs(mu - mu_fd)) < 1e-4
+
+
+def test_the_return_map_is_smooth_across_the_torque_jump_at_the_default_tolerance():
+    """Deep in bit-bounce (15000 lbf, 2.9584 rad/s, the bit 10 mm off the formation) the return
+    map stepped over the torque jump: at rtol 1e-8 its x column was 0.39 off its own central
+    differences (so Newton and continuation stalled there at a residual of 1e-5). Stepping onto
+    the jump (returnmap.step_to_band), P is smooth to the integration's accuracy and DP is its
+    derivative: measured 2.4e-4 (scaled)."""
+    p, s = resolve("frequency-sweep", None, F_b=15000.0 * LBF, omega_mr=2.958399674485056,
+                   l_dp=4000.0)
+    prob = PO.Problem(p, s)
+    u = np.array([-0.0044025900773344865, -0.06843331457968986, 0.280277663925897,
+                  2.492883759824863])        # a point of the bouncing branch there
+    rm = prob.evaluate(u, 1, True)
+    assert rm.ok and bool(rm.obs[PO.K.O_BOUNCE_FLAG])
+    d = 1e-6 * prob.scales[0]
+    e = np.array([d, 0.0, 0.0, 0.0])
+    fd = (prob.evaluate(u + e, 1, False).point - prob.evaluate(u - e, 1, False).point) / (2 * d)
+    err = np.linalg.norm((rm.jacobian[:, 0] - fd) * prob.scales[0] / prob.scales)
+    assert err < 1e-2

@@ -8,7 +8,9 @@ does the work of its driver. Two drivers run it, told apart by the literal flag 
   settle, the section, the tangent and samples;
 * **the return map** (``ret`` True): to the ``crossings``-th upward lobe passage, which the step
   that reaches it is replaced by a step of the method itself landing on it
-  (:mod:`.returnmap`), with the fundamental matrix; t_max is its stopping rule.
+  (:mod:`.returnmap`), with the fundamental matrix; t_max is its stopping rule. A step that
+  crosses the printed torque jump (g = -eta) is likewise replaced by one landing on it
+  (:func:`.returnmap.step_to_band`), so the map is smooth there.
 
 The attempt / accept / reject / switch logic is written once, here: a new stopping rule, an
 event-located stop or a jump at an event goes into this one loop for both drivers. The loop keeps
@@ -49,7 +51,8 @@ from .control import (
 from .layout import (
     METHOD_AUTO, METHOD_RKF45, METHOD_RODAS, N_SEC, N_SETTLE, O_H_MAX, O_H_MIN, O_N_ACCEPTED,
     O_N_CROSSED, O_N_REJECTED, O_N_RHS, O_N_ROSENBROCK, O_N_SECTION, O_N_SWITCHES, O_PERIOD,
-    O_SETTLED, O_T_FINAL, O_T_WINDOW0, P_N_B, P_OMEGA, P_PHI_MR0, SEC_T, SETTLE_ON, SETTLE_WINDOW,
+    O_SETTLED, O_T_FINAL, O_T_WINDOW0, P_CONTINUOUS, P_N_B, P_OMEGA, P_PHI_MR0, SEC_T, SETTLE_ON,
+    SETTLE_WINDOW,
     STATUS_MAX_STEPS, STATUS_NO_RETURN, STATUS_NONFINITE, STATUS_OK, STATUS_SINGULAR,
     STATUS_STEP_TOO_SMALL,
 )
@@ -57,10 +60,10 @@ from .model import rhs
 from .observers import _init_obs, _restart_window, _sample, observe, section, settled_period
 from .returnmap import (
     N_RMAP, R_CROSSINGS, R_F0, R_F_END, R_LANDED, R_T_MAX, R_TARGET, R_WANT_JAC, lobe_passage,
-    section_jacobian, step_to_level,
+    section_jacobian, step_to_band, step_to_level,
 )
 from .step import attempt, auto_far, first_step, jacobian_called
-from .tangent import fundamental_step, tangent, tangent_scales
+from .tangent import band_crossing, fundamental_step, tangent, tangent_scales
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -96,6 +99,8 @@ def drive(rosenbrock, lyapunov, ret, method, p, y_init, t_end, t_transient, rtol
     d0 = np.empty(4)
     s1 = np.empty(4)
     d1 = np.empty(4)
+    b1 = np.empty(4)         # the return map's landing on the torque jump (step_to_band)
+    e1b = np.empty(4)
     for c in range(4):
         s0[c] = y_init[c]
     t = 0.0
@@ -181,12 +186,25 @@ def drive(rosenbrock, lyapunov, ret, method, p, y_init, t_end, t_transient, rtol
         obs[O_H_MIN] = min(obs[O_H_MIN], h)
         obs[O_H_MAX] = max(obs[O_H_MAX], h)
         step = h             # the step taken: h, or the one landing on the section
+        if ret and p[P_CONTINUOUS] == 0.0:   # the printed torque jump: step onto it, not over
+            thb = band_crossing(0.0, h, s0, d0, s1, d1, p)
+            if thb >= 0.0:
+                hb, calls, ok = step_to_band(
+                    rosenbrock, stiff, t, s0, d0, thb * h, j10, j11, j12, j13, j30, j32, j33,
+                    ft3, p, lu, piv, w, b1, e1b)
+                n_rhs += calls
+                if ok and hb < h:
+                    step = hb
+                    for c in range(4):
+                        s1[c] = b1[c]
+                        d1[c] = e1b[c]
+                    t_new = t + hb
         if ret:
-            found, th, target = lobe_passage(s0, d0, s1, d1, h, lobe, found, crossings)
+            found, th, target = lobe_passage(s0, d0, s1, d1, step, lobe, found, crossings)
             if th >= 0.0:    # the passage asked for: land on it with a step of the method itself
                 step, calls, ok = step_to_level(
-                    rosenbrock, stiff, t, s0, d0, th * h, target, j10, j11, j12, j13, j30, j32,
-                    j33, ft3, p, lu, piv, w, s1, d1)
+                    rosenbrock, stiff, t, s0, d0, th * step, target, j10, j11, j12, j13, j30,
+                    j32, j33, ft3, p, lu, piv, w, s1, d1)
                 n_rhs += calls
                 if not ok:
                     status = STATUS_SINGULAR if stiff else STATUS_NONFINITE

@@ -24,11 +24,16 @@ import math
 from ._cache import njit
 from .control import UNIT_ROUNDOFF
 from .dense import hermite
+from .layout import P_ETA, P_N_B, P_S_0
 from .model import rhs
 from .observers import _hermite_root
 from .step import attempt
 
 RETURN_NEWTON = 8    # Newton iterations on the length of the step that lands on the section
+#: The step that lands on the printed torque jump (g = -eta) stops this far past it [s_0 units],
+#: on the side the gap moves to: the return map then steps onto the jump instead of over it,
+#: and is as smooth there as the integration (docs/MODEL.md, "Bouncing orbits").
+BAND_OVERSHOOT = 1e-9
 
 # the return map's control and results in the loop (float64[N_RMAP], loop.drive's ``rmap``)
 R_CROSSINGS = 0      # in: the upward lobe passage to stop on (1, 2, ...)
@@ -69,6 +74,45 @@ def step_to_level(rosenbrock, stiff, t, s0, d0, hc, target, j10, j11, j12, j13, 
     s1[0], s1[1], s1[2], s1[3] = n0, n1, n2, n3
     d1[0], d1[1], d1[2], d1[3] = rhs(t + hc, n0, n1, n2, n3, p)
     return hc, calls + c + 1, ok
+
+
+@njit(cache=True, error_model="numpy")
+def step_to_band(rosenbrock, stiff, t, s0, d0, hc, j10, j11, j12, j13, j30, j32, j33, ft3, p, lu,
+                 piv, w, s1, d1):
+    """Step from (t, s0) onto the printed torque jump, BAND_OVERSHOOT past g = -eta on the side
+    the gap moves to (so the next step's first slope is the new side's): Newton on the step
+    length hc, as :func:`step_to_level` (the slope of g + eta at the step's end is x_dot - s_0 n_b
+    cos(n_b phi) phi_dot). The landing state and slope into s1, d1; returns (hc, rhs calls, ok)."""
+    s_0, n_b, eta = p[P_S_0], p[P_N_B], p[P_ETA]
+    g0 = s0[0] - s_0 * math.sin(n_b * s0[2]) + eta
+    target = -BAND_OVERSHOOT * s_0 if g0 > 0.0 else BAND_OVERSHOOT * s_0
+    calls = 0
+    for _ in range(RETURN_NEWTON):
+        ok, n0, n1, n2, n3, _, _, _, _, c = attempt(
+            rosenbrock, stiff, t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], hc,
+            j10, j11, j12, j13, j30, j32, j33, ft3, p, lu, piv, w)
+        if not ok:
+            return hc, calls, False
+        calls += c
+        slope = n1 - s_0 * n_b * math.cos(n_b * n2) * n3
+        if slope == 0.0:
+            return hc, calls, False
+        dh = (n0 - s_0 * math.sin(n_b * n2) + eta - target) / slope
+        hc -= dh
+        if not hc > 0.0:
+            return hc, calls, False
+        if abs(dh) <= 4.0 * UNIT_ROUNDOFF * max(t + hc, 1.0):
+            break
+    ok, n0, n1, n2, n3, _, _, _, _, c = attempt(
+        rosenbrock, stiff, t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], hc,
+        j10, j11, j12, j13, j30, j32, j33, ft3, p, lu, piv, w)
+    if not ok:
+        return hc, calls, False
+    if (n0 - s_0 * math.sin(n_b * n2) + eta > 0.0) == (g0 > 0.0):   # not across: no landing
+        return hc, calls + c, False
+    s1[0], s1[1], s1[2], s1[3] = n0, n1, n2, n3
+    d1[0], d1[1], d1[2], d1[3] = rhs(t + hc, n0, n1, n2, n3, p)
+    return hc, calls + c + 1, True
 
 
 @njit(cache=True, error_model="numpy")

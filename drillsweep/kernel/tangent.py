@@ -113,6 +113,36 @@ def _band_gap(theta, h, s0, d0, s1, d1, p):
     return x - p[P_S_0] * math.sin(p[P_N_B] * phi) + p[P_ETA]
 
 
+#: fundamental_step looks for the next band edge this far (in theta) past the last one.
+BAND_SKIP = 1e-9
+
+
+@njit(cache=True, error_model="numpy")
+def _edge_gap(theta, h, s0, d0, s1, d1, p, level):
+    """g - level on the dense output at theta."""
+    x = hermite(theta, h, s0[0], d0[0], s1[0], d1[0])
+    phi = hermite(theta, h, s0[2], d0[2], s1[2], d1[2])
+    return x - p[P_S_0] * math.sin(p[P_N_B] * phi) - level
+
+
+@njit(cache=True, error_model="numpy")
+def edge_crossing(lo, h, s0, d0, s1, d1, p, level):
+    """theta in (lo, 1) where the step's dense output crosses g = level (an edge of the contact
+    band, where the field's Jacobian kinks), by bisection to round-off; -1: none."""
+    a = _edge_gap(lo, h, s0, d0, s1, d1, p, level)
+    b = _edge_gap(1.0, h, s0, d0, s1, d1, p, level)
+    if (a > 0.0) == (b > 0.0) or a == 0.0:
+        return -1.0
+    u, v = lo, 1.0
+    for _ in range(60):
+        m = 0.5 * (u + v)
+        if (_edge_gap(m, h, s0, d0, s1, d1, p, level) > 0.0) == (a > 0.0):
+            u = m
+        else:
+            v = m
+    return 0.5 * (u + v)
+
+
 @njit(cache=True, error_model="numpy")
 def band_crossing(lo, h, s0, d0, s1, d1, p):
     """theta in (lo, 1) where the step's dense output crosses g = -eta, by bisection to round-off
@@ -228,22 +258,27 @@ def tangent(t0, h, s0, d0, s1, d1, p, t_transient, t_end, delta, blocks, work, o
 def fundamental_step(t0, h, s0, d0, s1, d1, p, fund, work):
     """fund <- exp(Omega) fund over the accepted step [t0, t0 + h]: the 4th-order Magnus step of
     :func:`tangent` on the whole 4x4 fundamental matrix, without renormalisation, with the
-    saltation matrix where the step crosses the printed torque jump (module docstring).
-    ``work``: float64[7, 4, 4] scratch."""
+    saltation matrix where the step crosses the printed torque jump (module docstring), and the
+    Magnus step split wherever the step crosses an edge of the contact band (g = -eta, +eta),
+    where the field's Jacobian kinks (k_c switches on or off): the 4th-order step assumes a smooth
+    one. ``work``: float64[7, 4, 4] scratch."""
     prod = work[6]
-    uc = band_crossing(0.0, h, s0, d0, s1, d1, p)
-    _magnus(0.0, 1.0 if uc < 0.0 else uc, t0, h if uc < 0.0 else uc * h, h, s0, d0, s1, d1, p,
-            work)
-    _matmul(work[3], fund, prod)
-    for i in range(4):
-        for j in range(4):
-            fund[i, j] = prod[i, j]
-    if uc >= 0.0:              # the saltation matrix at the torque jump, then the rest
-        c, n0, n2 = saltation(uc, h, s0, d0, s1, d1, p)
-        for j in range(4):
-            fund[3, j] += c * (n0 * fund[0, j] + n2 * fund[2, j])
-        _magnus(uc, 1.0, t0 + uc * h, (1.0 - uc) * h, h, s0, d0, s1, d1, p, work)
+    u = 0.0
+    while True:                # Magnus steps between the band's edges, the saltation at the jump
+        lo = u + BAND_SKIP if u > 0.0 else 0.0
+        low = edge_crossing(lo, h, s0, d0, s1, d1, p, -p[P_ETA])
+        high = edge_crossing(lo, h, s0, d0, s1, d1, p, p[P_ETA])
+        nxt = low if high < 0.0 or 0.0 <= low < high else high
+        end = 1.0 if nxt < 0.0 else nxt
+        _magnus(u, end, t0 + u * h, (end - u) * h, h, s0, d0, s1, d1, p, work)
         _matmul(work[3], fund, prod)
         for i in range(4):
             for j in range(4):
                 fund[i, j] = prod[i, j]
+        if nxt < 0.0:
+            break
+        if nxt == low and p[P_CONTINUOUS] == 0.0:     # the printed torque jump
+            c, n0, n2 = saltation(low, h, s0, d0, s1, d1, p)
+            for j in range(4):
+                fund[3, j] += c * (n0 * fund[0, j] + n2 * fund[2, j])
+        u = nxt
