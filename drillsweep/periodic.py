@@ -612,7 +612,9 @@ class _Continuation:
         """The special point ``kind`` on the arc from z (orbit prev, tangent tan) to the point the
         corrector reached from z + step tan (orbit cur): regula falsi (Illinois) in sigma on the
         kind's test function (:func:`_test_function`) of the point corrected from z + sigma tan,
-        until the sigma bracket is below the corrector's tolerance. (z, orbit, tangent) there, or
+        until the sigma bracket, or the change of the iterate, is below the corrector's
+        tolerance (near the root the test function is only as smooth as the return map); a
+        correction that fails is tried again at the bracket's middle and quarters. (z, orbit, tangent) there, or
         None when a correction fails or the bracket does not close in LOCATE_ITERATIONS."""
         test = _test_function(kind, prev, float(tan[4]), cur, dl_cur, self.params.eta,
                               self.base.settings.stick_threshold)
@@ -620,12 +622,20 @@ class _Continuation:
         f_lo, f_hi = test(prev, float(tan[4])), test(cur, dl_cur)
         if not f_lo * f_hi < 0.0:
             return None
-        best, kept = None, 0
+        best, kept, last = None, 0, math.nan
         for _ in range(LOCATE_ITERATIONS):
             sigma = hi - f_hi * (hi - lo) / (f_hi - f_lo)
             if not lo < sigma < hi:
                 sigma = 0.5 * (lo + hi)
+            if abs(sigma - last) < self.base.tolerance:    # the iterates have converged
+                return best
+            last = sigma
             got = self.correct(z + sigma * tan, tan, step)
+            for retry in (0.5, 0.25, 0.75):   # a correction that fails: elsewhere in the bracket
+                if got is not None:
+                    break
+                sigma = lo + retry * (hi - lo)
+                got = self.correct(z + sigma * tan, tan, step)
             if got is None:
                 return None
             z_s, rm, a, its = got
