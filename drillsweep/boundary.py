@@ -32,7 +32,6 @@ from . import kernel as K
 from .errors import InputError
 from .params import Params
 from .periodic import (
-    CORRECTOR_ITERATIONS,
     CORRECTOR_REACH,
     DLAMBDA_REL,
     DS_GROW,
@@ -42,6 +41,8 @@ from .periodic import (
     Problem,
     ReturnMap,
     _pairs,
+    arclength_newton,
+    null_tangent,
 )
 from .settings import SPECIAL_KINDS, Settings
 
@@ -151,35 +152,18 @@ class _Extended:
         return a
 
     def correct(self, z_pred: np.ndarray, tan: np.ndarray, ds: float):
-        """Newton on (G(z), tan . (z - z_pred)) = 0: (z, rm, a, iterations) or None."""
-        z = z_pred.copy()
-        tol = self.base.tolerance
-        for it in range(1, CORRECTOR_ITERATIONS + 1):
-            if not z[3] > 0.0 or np.linalg.norm(z - z_pred) > CORRECTOR_REACH * max(ds, tol):
-                return None
-            try:
-                g, rm = self.evaluate(z, True)
-                a = self.jacobian(z, rm)
-            except InputError:
-                return None
-            m = np.vstack([a, tan[None, :]])
-            try:
-                dz = np.linalg.solve(m, -np.r_[g, float(tan @ (z - z_pred))])
-            except np.linalg.LinAlgError:
-                return None
-            z = z + dz
-            if np.linalg.norm(g[:4]) < tol and np.linalg.norm(dz) < tol:
-                try:
-                    g, rm = self.evaluate(z, True)
-                    return z, rm, self.jacobian(z, rm), it
-                except InputError:
-                    return None
-        return None
+        """Newton on (G(z), tan . (z - z_pred)) = 0 (:func:`drillsweep.periodic.arclength_newton`):
+        (z, rm, a, iterations) or None."""
+        return arclength_newton(z_pred, tan, CORRECTOR_REACH * max(ds, self.base.tolerance),
+                                self.base.tolerance, self.system)
 
-    @staticmethod
-    def tangent(a: np.ndarray, previous: np.ndarray) -> np.ndarray:
-        t = np.linalg.svd(a)[2][-1]
-        return t if float(t @ previous) >= 0.0 else -t
+    def system(self, z: np.ndarray):
+        """(G, rm, dG/dz) at z, or None where a return or the parameters fail."""
+        try:
+            g, rm = self.evaluate(z, True)
+            return g, rm, self.jacobian(z, rm)
+        except InputError:
+            return None
 
 
 def follow(kind: str, params: Params, settings: Settings, u, crossings: int, param_1: str,
@@ -210,7 +194,7 @@ def follow(kind: str, params: Params, settings: Settings, u, crossings: int, par
                          f"(Newton on the extended system failed at {param_2} = {lam0[1]:g})")
     z, rm, a, _ = got
     curve = Curve(kind=kind, params=(param_1, param_2), crossings=crossings)
-    tan = ext.tangent(a, np.r_[np.zeros(5), direction])
+    tan = null_tangent(a, np.r_[np.zeros(5), direction])
     _record(curve, ext, z, rm)
     step, ds_max = ds, 10.0 * ds
     while len(curve.values) < max_points:
@@ -223,7 +207,7 @@ def follow(kind: str, params: Params, settings: Settings, u, crossings: int, par
             curve.stop_reason = f"parameter outside the preset's validity: {exc}"
             return curve
         got = ext.correct(z_pred, tan, step)
-        new_tan = ext.tangent(got[2], tan) if got is not None else None
+        new_tan = null_tangent(got[2], tan) if got is not None else None
         if got is None or float(new_tan @ tan) < MIN_TURN_COS:
             step *= DS_SHRINK
             if step < DS_MIN_FACTOR * ds:

@@ -148,34 +148,50 @@ def _progress(field: str):
 UNITS = {"l_dp": "m", "omega_mr": "rad/s", "F_b": "N"}
 
 
-def cmd_boundary(args: argparse.Namespace) -> int:
+def _read_source(path: str):
+    """A ``--branch`` file (:func:`drillsweep.store.read_branch`), unreadable as an InputError."""
+    from .store import read_branch
+
+    try:
+        return read_branch(path)
+    except OSError as exc:
+        raise InputError(f"--branch {path}: cannot read it ({exc})") from None
+
+
+def _at_point(source: dict, row: int, out: str, overwrite: bool):
+    """(params, settings) of a branch file's point ``row``: the branch's own, with its parameter
+    at the point's value; the --out file checked first (refused if it holds results)."""
     import json
 
-    from .boundary import describe, follow, start_from_branch
-    from .settings import SPECIAL_KINDS
     from .params import Params
     from .settings import Settings
-    from .store import check_writable, read_branch, refuse_existing, write_boundary
+    from .store import check_writable, refuse_existing
+
+    refuse_existing(out, overwrite)
+    check_writable(out)
+    attrs = source["attrs"]
+    params = Params(**json.loads(attrs["params_json"]))
+    params = params.replace(**{str(attrs["param"]): float(source["parameter"][row])})
+    return params, Settings(**json.loads(attrs["settings_json"]))
+
+
+def cmd_boundary(args: argparse.Namespace) -> int:
+    from .boundary import describe, follow, start_from_branch
+    from .settings import SPECIAL_KINDS
+    from .store import write_boundary
 
     if args.param not in PARAMS:
         raise InputError(f"--param {args.param!r}: one of {', '.join(PARAMS)}")
     field, _ = PARAMS[args.param]
     stop = _parameter_value(args.param, args.to, "--to")
-    try:
-        branch = read_branch(args.branch)
-    except OSError as exc:
-        raise InputError(f"--branch {args.branch}: cannot read it ({exc})") from None
+    branch = _read_source(args.branch)
     attrs = branch["attrs"]
     first = str(attrs["param"])
     if field == first:
         raise InputError(f"--param {args.param} is the branch's own parameter; the curve needs "
                          f"a second one")
     row, kind = start_from_branch(branch, args.point, args.kind)
-    refuse_existing(args.out, args.overwrite)
-    check_writable(args.out)
-    params = Params(**json.loads(attrs["params_json"]))
-    params = params.replace(**{first: float(branch["parameter"][row])})
-    settings = Settings(**json.loads(attrs["settings_json"]))
+    params, settings = _at_point(branch, row, args.out, args.overwrite)
     progress = None if args.quiet else _curve_progress(first, field)
     curve = follow(kind, params, settings, branch["section_point"][row], int(attrs["crossings"]),
                    first, field, stop, ds=args.ds, max_points=args.max_points, progress=progress)
@@ -200,28 +216,17 @@ def cmd_boundary(args: argparse.Namespace) -> int:
 
 
 def cmd_switch(args: argparse.Namespace) -> int:
-    import json
-
     from .boundary import start_from_branch
-    from .params import Params
     from .periodic import switch_branch
-    from .settings import Settings
-    from .store import check_writable, read_branch, refuse_existing, write_branch
+    from .store import write_branch
 
-    try:
-        source = read_branch(args.branch)
-    except OSError as exc:
-        raise InputError(f"--branch {args.branch}: cannot read it ({exc})") from None
+    source = _read_source(args.branch)
     attrs = source["attrs"]
     field = str(attrs["param"])
     name = next(n for n, (f, _) in PARAMS.items() if f == field)
     stop = _parameter_value(name, args.to, "--to")
     row, _ = start_from_branch(source, args.point, "PD")
-    refuse_existing(args.out, args.overwrite)
-    check_writable(args.out)
-    params = Params(**json.loads(attrs["params_json"]))
-    params = params.replace(**{field: float(source["parameter"][row])})
-    settings = Settings(**json.loads(attrs["settings_json"]))
+    params, settings = _at_point(source, row, args.out, args.overwrite)
     progress = None if args.quiet else _progress(field)
     branch = switch_branch(params, settings, field, source["section_point"][row],
                            int(attrs["crossings"]), stop, ds=args.ds,
@@ -253,6 +258,17 @@ def _curve_progress(first: str, second: str):
     return show
 
 
+def _add_run_options(p, max_points: int, out: str) -> None:
+    """--ds, --max-points, --out, --overwrite, --quiet: what every continuation command takes."""
+    p.add_argument("--ds", type=positive_float, default=0.02,
+                   help="first arclength step in the scaled variables (0.02)")
+    p.add_argument("--max-points", type=int, default=max_points, metavar="N",
+                   help="at most N points")
+    p.add_argument("--out", required=True, metavar="FILE.h5", help=out)
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+
+
 def add_commands(sub) -> None:
     """Register ``continue``, ``boundary`` and ``switch``."""
     p = sub.add_parser("continue", help="follow a periodic orbit in one parameter (pseudo-"
@@ -271,15 +287,10 @@ def add_commands(sub) -> None:
     p.add_argument("--from", dest="start", required=True, metavar="VALUE",
                    help="start value (in --param's unit); the seed simulation runs there")
     p.add_argument("--to", required=True, metavar="VALUE", help="end value")
-    p.add_argument("--ds", type=positive_float, default=0.02,
-                   help="first arclength step in the scaled variables (0.02)")
-    p.add_argument("--max-points", type=int, default=200, metavar="N", help="at most N points")
     p.add_argument("--ic", type=state_tuple, default=None, metavar="X,XDOT,PHI,PHIDOT",
                    help="initial state of the seed simulation (SI; default zeros)")
     add_phi_mr0(p)
-    p.add_argument("--out", required=True, metavar="FILE.h5", help="the branch file")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _add_run_options(p, 200, "the branch file")
     p.set_defaults(func=cmd_continue)
 
     p = sub.add_parser("boundary", help="follow a special point of a branch in a second parameter "
@@ -299,12 +310,7 @@ def add_commands(sub) -> None:
                    help="the second parameter: l_dp [m], omega_mr [rad/s], rpm [RPM], F_b [N] or "
                         "wob [lbf or suffix]")
     p.add_argument("--to", required=True, metavar="VALUE", help="end value of --param")
-    p.add_argument("--ds", type=positive_float, default=0.02,
-                   help="first arclength step in the scaled variables (0.02)")
-    p.add_argument("--max-points", type=int, default=100, metavar="N", help="at most N points")
-    p.add_argument("--out", required=True, metavar="FILE.h5", help="the curve file")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _add_run_options(p, 100, "the curve file")
     p.set_defaults(func=cmd_boundary)
 
     p = sub.add_parser("switch", help="the period-doubled branch born at a PD point of a branch "
@@ -318,10 +324,5 @@ def add_commands(sub) -> None:
                    help="the located PD point (default: the branch's first)")
     p.add_argument("--to", required=True, metavar="VALUE",
                    help="end value, in the branch parameter's SI unit")
-    p.add_argument("--ds", type=positive_float, default=0.02,
-                   help="first arclength step in the scaled variables (0.02)")
-    p.add_argument("--max-points", type=int, default=200, metavar="N", help="at most N points")
-    p.add_argument("--out", required=True, metavar="FILE.h5", help="the new branch file")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
-    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    _add_run_options(p, 200, "the new branch file")
     p.set_defaults(func=cmd_switch)

@@ -595,9 +595,7 @@ class _Continuation:
         return a
 
     def tangent(self, a: np.ndarray, previous: np.ndarray) -> np.ndarray:
-        """The unit null vector of a, oriented along ``previous``."""
-        t = np.linalg.svd(a)[2][-1]
-        return t if float(t @ previous) >= 0.0 else -t
+        return null_tangent(a, previous)
 
     def orbit(self, rm: ReturnMap, z: np.ndarray, iterations: int) -> PeriodicOrbit:
         """The branch point at z (scaled) with its return map rm: multipliers and observables."""
@@ -656,38 +654,57 @@ class _Continuation:
         return None
 
     def correct(self, z_pred: np.ndarray, tan: np.ndarray, ds: float):
-        """Newton on (F(z), tan . (z - z_pred)) = 0: (z, ReturnMap, a, iterations), or None when
-        it fails or wanders further than CORRECTOR_REACH x ds from the predictor."""
-        z = z_pred.copy()
-        tol = self.base.tolerance
-        for it in range(1, CORRECTOR_ITERATIONS + 1):
-            u, lam = z[:4] * self.scales, z[4] * self.lam_scale
-            if not u[3] > 0.0 or np.linalg.norm(z - z_pred) > CORRECTOR_REACH * ds:
-                return None
-            try:
-                f, rm = self.residual(u, lam, True)
-            except InputError:      # an iterate outside the preset's validity
-                return None
+        """Newton on (F(z), tan . (z - z_pred)) = 0 (:func:`arclength_newton`): (z, ReturnMap,
+        a, iterations), or None when it fails or wanders further than CORRECTOR_REACH x ds from
+        the predictor."""
+        return arclength_newton(z_pred, tan, CORRECTOR_REACH * ds, self.base.tolerance,
+                                self.system)
+
+    def system(self, z: np.ndarray):
+        """(F scaled, ReturnMap, dF/dz) at z, or None where a return or the parameter fails."""
+        u, lam = z[:4] * self.scales, z[4] * self.lam_scale
+        try:                        # an iterate outside the preset's validity
+            f, rm = self.residual(u, lam, True)
             if not rm.ok:
                 return None
-            try:
-                a = self.jacobian(u, lam, rm)
-            except InputError:
-                return None
-            if a is None:
-                return None
-            m = np.vstack([a, tan[None, :]])
-            rhs = -np.concatenate([f, [float(tan @ (z - z_pred))]])
-            try:
-                dz = np.linalg.solve(m, rhs)
-            except np.linalg.LinAlgError:
-                return None
-            z = z + dz
-            if np.linalg.norm(f) < tol and np.linalg.norm(dz) < tol:
-                u, lam = z[:4] * self.scales, z[4] * self.lam_scale
-                f, rm = self.residual(u, lam, True)
-                return (z, rm, self.jacobian(u, lam, rm), it) if rm.ok else None
-        return None
+            a = self.jacobian(u, lam, rm)
+        except InputError:
+            return None
+        return None if a is None else (f, rm, a)
+
+
+def null_tangent(a: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """The unit null vector of a (n x n+1), oriented along ``previous``."""
+    t = np.linalg.svd(a)[2][-1]
+    return t if float(t @ previous) >= 0.0 else -t
+
+
+def arclength_newton(z_pred: np.ndarray, tan: np.ndarray, reach: float, tol: float, system):
+    """Newton on (G(z), tan . (z - z_pred)) = 0 from the predictor z_pred, where G's first four
+    components are the section map's residual (scaled) and ``system(z)`` gives (G, ReturnMap,
+    dG/dz) or None. Converged when those four and the correction are below ``tol``; the system
+    is then evaluated once more at the result. Returns (z, ReturnMap, dG/dz, iterations), or None
+    when an evaluation or the solve fails, an iterate has phi_dot <= 0 or lies further than
+    ``reach`` from z_pred, or CORRECTOR_ITERATIONS do not converge. Shared by branches
+    (:meth:`_Continuation.correct`) and boundary curves (:mod:`drillsweep.boundary`)."""
+    z = z_pred.copy()
+    for it in range(1, CORRECTOR_ITERATIONS + 1):
+        if not z[3] > 0.0 or np.linalg.norm(z - z_pred) > reach:
+            return None
+        got = system(z)
+        if got is None:
+            return None
+        g, _, a = got
+        m = np.vstack([a, tan[None, :]])
+        try:
+            dz = np.linalg.solve(m, -np.concatenate([g, [float(tan @ (z - z_pred))]]))
+        except np.linalg.LinAlgError:
+            return None
+        z = z + dz
+        if np.linalg.norm(g[:4]) < tol and np.linalg.norm(dz) < tol:
+            got = system(z)
+            return None if got is None else (z, got[1], got[2], it)
+    return None
 
 
 def continue_orbit(orbit: PeriodicOrbit, params: Params, settings: Settings, param: str,

@@ -19,6 +19,18 @@ LBF = 4.4482216152605
 RPM = 2.0 * math.pi / 60.0
 
 
+def central_differences(prob, u, h: float, columns=range(4)) -> np.ndarray:
+    """Columns of dP/du by central differences of the one-passage return map, u_j +- h scale_j."""
+    F = np.empty((4, 4))
+    for j in columns:
+        d = h * prob.scales[j]
+        up, dn = u.copy(), u.copy()
+        up[j] += d
+        dn[j] -= d
+        F[:, j] = (prob.evaluate(up, 1, False).point - prob.evaluate(dn, 1, False).point) / (2 * d)
+    return F
+
+
 def jacobian_error(eta: float, transition: str = "printed") -> tuple[float, int]:
     """|DP - FD| / |FD| (scaled) at the last lobe passage of a 600 s run, and the crossings of
     g = -eta in the return (counted on the jump of DP's phi_dot row: see below)."""
@@ -30,13 +42,7 @@ def jacobian_error(eta: float, transition: str = "printed") -> tuple[float, int]
     # the return map at a tighter tolerance: its differences' noise (rtol / step) is then 1e-7
     prob = PO.Problem(p, s.replace(rtol=1e-11, atol=1e-13))
     J = prob.evaluate(u, 1, True).jacobian
-    F = np.empty((4, 4))
-    for j in range(4):
-        d = 1e-4 * prob.scales[j]
-        up, dn = u.copy(), u.copy()
-        up[j] += d
-        dn[j] -= d
-        F[:, j] = (prob.evaluate(up, 1, False).point - prob.evaluate(dn, 1, False).point) / (2 * d)
+    F = central_differences(prob, u, 1e-4)
     sc = prob.scales
     Js, Fs = J * sc[None, :] / sc[:, None], F * sc[None, :] / sc[:, None]
     return float(np.linalg.norm(Js - Fs) / np.linalg.norm(Fs)), int(run.n_contact_losses)
@@ -84,14 +90,8 @@ def test_at_the_default_tolerance_the_bouncing_jacobian_is_the_tight_finite_diff
     assert orbit.converged and orbit.bit_bounce
     mu = np.sort_complex(np.linalg.eigvals(prob.evaluate(orbit.section_point, 1).jacobian))
     tight = PO.Problem(p, s.replace(rtol=1e-10, atol=1e-12))
-    u, F = orbit.section_point, np.empty((4, 4))
-    for j in range(4):
-        d = 1e-3 * tight.scales[j]
-        up, dn = u.copy(), u.copy()
-        up[j] += d
-        dn[j] -= d
-        F[:, j] = (tight.evaluate(up, 1, False).point - tight.evaluate(dn, 1, False).point) / (2 * d)
-    mu_fd = np.sort_complex(np.linalg.eigvals(F))
+    mu_fd = np.sort_complex(np.linalg.eigvals(central_differences(tight, orbit.section_point,
+                                                                  1e-3)))
     assert np.max(np.abs(mu - mu_fd)) < 1e-4
 
 
@@ -108,8 +108,6 @@ def test_the_return_map_is_smooth_across_the_torque_jump_at_the_default_toleranc
                   2.492883759824863])        # a point of the bouncing branch there
     rm = prob.evaluate(u, 1, True)
     assert rm.ok and bool(rm.obs[PO.K.O_BOUNCE_FLAG])
-    d = 1e-6 * prob.scales[0]
-    e = np.array([d, 0.0, 0.0, 0.0])
-    fd = (prob.evaluate(u + e, 1, False).point - prob.evaluate(u - e, 1, False).point) / (2 * d)
+    fd = central_differences(prob, u, 1e-6, columns=[0])[:, 0]
     err = np.linalg.norm((rm.jacobian[:, 0] - fd) * prob.scales[0] / prob.scales)
     assert err < 1e-2

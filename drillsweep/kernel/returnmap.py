@@ -47,11 +47,13 @@ N_RMAP = 13
 
 
 @njit(cache=True, error_model="numpy")
-def step_to_level(rosenbrock, stiff, t, s0, d0, hc, target, j10, j11, j12, j13, j30, j32, j33,
-                  ft3, p, lu, piv, w, s1, d1):
-    """Step from (t, s0) exactly onto phi = target with the current stepper (the Jacobian j..
-    at (t, s0) while ``stiff``): Newton on the step length hc (slope phi_dot at the step's end),
-    the landing state and slope into s1, d1. Returns (hc, rhs calls, ok)."""
+def _step_length(rosenbrock, stiff, t, s0, d0, hc, band, target, j10, j11, j12, j13, j30, j32,
+                 j33, ft3, p, lu, piv, w):
+    """Newton on the length hc of a step from (t, s0) whose end lies on a level: phi = target,
+    or (``band``) g + eta = target, with the slope of that level at the step's end (phi_dot, or
+    x_dot - s_0 n_b cos(n_b phi) phi_dot). Returns (hc, rhs calls, ok); not ok when an attempt
+    fails, the slope is not usable (phi_dot <= 0, or a zero slope of g) or the band's hc <= 0."""
+    s_0, n_b, eta = p[P_S_0], p[P_N_B], p[P_ETA]
     calls = 0
     for _ in range(RETURN_NEWTON):
         ok, n0, n1, n2, n3, _, _, _, _, c = attempt(
@@ -60,12 +62,33 @@ def step_to_level(rosenbrock, stiff, t, s0, d0, hc, target, j10, j11, j12, j13, 
         if not ok:
             return hc, calls, False
         calls += c
-        if not n3 > 0.0:
-            return hc, calls, False
-        dh = (n2 - target) / n3
+        if band:
+            slope = n1 - s_0 * n_b * math.cos(n_b * n2) * n3
+            if slope == 0.0:
+                return hc, calls, False
+            dh = (n0 - s_0 * math.sin(n_b * n2) + eta - target) / slope
+        else:
+            if not n3 > 0.0:
+                return hc, calls, False
+            dh = (n2 - target) / n3
         hc -= dh
+        if band and not hc > 0.0:
+            return hc, calls, False
         if abs(dh) <= 4.0 * UNIT_ROUNDOFF * max(t + hc, 1.0):
             break
+    return hc, calls, True
+
+
+@njit(cache=True, error_model="numpy")
+def step_to_level(rosenbrock, stiff, t, s0, d0, hc, target, j10, j11, j12, j13, j30, j32, j33,
+                  ft3, p, lu, piv, w, s1, d1):
+    """Step from (t, s0) exactly onto phi = target with the current stepper (the Jacobian j..
+    at (t, s0) while ``stiff``): Newton on the step length hc (:func:`_step_length`), the
+    landing state and slope into s1, d1. Returns (hc, rhs calls, ok)."""
+    hc, calls, ok = _step_length(rosenbrock, stiff, t, s0, d0, hc, False, target, j10, j11, j12,
+                                 j13, j30, j32, j33, ft3, p, lu, piv, w)
+    if not ok:
+        return hc, calls, False
     ok, n0, n1, n2, n3, _, _, _, _, c = attempt(
         rosenbrock, stiff, t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], hc,
         j10, j11, j12, j13, j30, j32, j33, ft3, p, lu, piv, w)
@@ -81,28 +104,15 @@ def step_to_band(rosenbrock, stiff, t, s0, d0, hc, j10, j11, j12, j13, j30, j32,
                  piv, w, s1, d1):
     """Step from (t, s0) onto the printed torque jump, BAND_OVERSHOOT past g = -eta on the side
     the gap moves to (so the next step's first slope is the new side's): Newton on the step
-    length hc, as :func:`step_to_level` (the slope of g + eta at the step's end is x_dot - s_0 n_b
-    cos(n_b phi) phi_dot). The landing state and slope into s1, d1; returns (hc, rhs calls, ok)."""
+    length hc (:func:`_step_length`). The landing state and slope into s1, d1; returns (hc, rhs
+    calls, ok), not ok also when the step does not end across the jump."""
     s_0, n_b, eta = p[P_S_0], p[P_N_B], p[P_ETA]
     g0 = s0[0] - s_0 * math.sin(n_b * s0[2]) + eta
     target = -BAND_OVERSHOOT * s_0 if g0 > 0.0 else BAND_OVERSHOOT * s_0
-    calls = 0
-    for _ in range(RETURN_NEWTON):
-        ok, n0, n1, n2, n3, _, _, _, _, c = attempt(
-            rosenbrock, stiff, t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], hc,
-            j10, j11, j12, j13, j30, j32, j33, ft3, p, lu, piv, w)
-        if not ok:
-            return hc, calls, False
-        calls += c
-        slope = n1 - s_0 * n_b * math.cos(n_b * n2) * n3
-        if slope == 0.0:
-            return hc, calls, False
-        dh = (n0 - s_0 * math.sin(n_b * n2) + eta - target) / slope
-        hc -= dh
-        if not hc > 0.0:
-            return hc, calls, False
-        if abs(dh) <= 4.0 * UNIT_ROUNDOFF * max(t + hc, 1.0):
-            break
+    hc, calls, ok = _step_length(rosenbrock, stiff, t, s0, d0, hc, True, target, j10, j11, j12,
+                                 j13, j30, j32, j33, ft3, p, lu, piv, w)
+    if not ok:
+        return hc, calls, False
     ok, n0, n1, n2, n3, _, _, _, _, c = attempt(
         rosenbrock, stiff, t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], hc,
         j10, j11, j12, j13, j30, j32, j33, ft3, p, lu, piv, w)

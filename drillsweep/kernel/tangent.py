@@ -105,14 +105,6 @@ def expm4(a, out, w1, w2):
                 out[i, j] = w2[i, j]
 
 
-@njit(cache=True, error_model="numpy")
-def _band_gap(theta, h, s0, d0, s1, d1, p):
-    """h(y) = g + eta on the dense output at theta (0 on the printed torque jump)."""
-    x = hermite(theta, h, s0[0], d0[0], s1[0], d1[0])
-    phi = hermite(theta, h, s0[2], d0[2], s1[2], d1[2])
-    return x - p[P_S_0] * math.sin(p[P_N_B] * phi) + p[P_ETA]
-
-
 #: fundamental_step looks for the next band edge this far (in theta) past the last one.
 BAND_SKIP = 1e-9
 
@@ -145,23 +137,12 @@ def edge_crossing(lo, h, s0, d0, s1, d1, p, level):
 
 @njit(cache=True, error_model="numpy")
 def band_crossing(lo, h, s0, d0, s1, d1, p):
-    """theta in (lo, 1) where the step's dense output crosses g = -eta, by bisection to round-off
-    (-1: none, one crossing per step assumed — the step cap keeps steps far shorter than a
-    bounce; or the continuous transition, whose field does not jump)."""
+    """theta in (lo, 1) where the step's dense output crosses the printed torque jump, g = -eta
+    (:func:`edge_crossing`; -1: none, one crossing per step assumed — the step cap keeps steps
+    far shorter than a bounce; or the continuous transition, whose field does not jump)."""
     if p[P_CONTINUOUS] != 0.0:
         return -1.0
-    a = _band_gap(lo, h, s0, d0, s1, d1, p)
-    b = _band_gap(1.0, h, s0, d0, s1, d1, p)
-    if (a > 0.0) == (b > 0.0) or a == 0.0:
-        return -1.0
-    u, v = lo, 1.0
-    for _ in range(60):
-        m = 0.5 * (u + v)
-        if (_band_gap(m, h, s0, d0, s1, d1, p) > 0.0) == (a > 0.0):
-            u = m
-        else:
-            v = m
-    return 0.5 * (u + v)
+    return edge_crossing(lo, h, s0, d0, s1, d1, p, -p[P_ETA])
 
 
 @njit(cache=True, error_model="numpy")

@@ -440,24 +440,26 @@ def read_sweep(path: str | os.PathLike) -> SweepData:
 
 def read_branch(path: str | os.PathLike) -> dict[str, object]:
     """A branch file's arrays and its group attributes (for plots and tests)."""
-    with h5py.File(path, "r") as f:
-        if f.attrs.get("kind") != "branch":
-            raise InputError(f"{path} is not a branch file (kind {f.attrs.get('kind')!r})")
-        g = f["branch"]
-        out = {name: g[name][()] for name in ("parameter", *BRANCH_VARIABLES) if name in g}
-        for name in ("located", "stability_jump"):      # files made before they were
-            out.setdefault(name, np.zeros(out["parameter"].shape, dtype=np.int8))
-        out["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
+    out = _read_orbits(path, "branch", ("parameter", *BRANCH_VARIABLES), missing_ok=True)
+    for name in ("located", "stability_jump"):      # files made before they were
+        out.setdefault(name, np.zeros(out["parameter"].shape, dtype=np.int8))
     return out
 
 
 def read_boundary(path: str | os.PathLike) -> dict[str, object]:
     """A boundary file's arrays and its group attributes (for plots and tests)."""
+    return _read_orbits(path, "boundary", ("parameter_1", "parameter_2", *BOUNDARY_VARIABLES),
+                        missing_ok=False)
+
+
+def _read_orbits(path, kind: str, names, missing_ok: bool) -> dict[str, object]:
+    """The arrays ``names`` of group ``kind`` of a file of that kind (with ``missing_ok``, those
+    present: a file made before some were added), and the group's attributes."""
     with h5py.File(path, "r") as f:
-        if f.attrs.get("kind") != "boundary":
-            raise InputError(f"{path} is not a boundary file (kind {f.attrs.get('kind')!r})")
-        g = f["boundary"]
-        out = {name: g[name][()] for name in ("parameter_1", "parameter_2", *BOUNDARY_VARIABLES)}
+        if f.attrs.get("kind") != kind:
+            raise InputError(f"{path} is not a {kind} file (kind {f.attrs.get('kind')!r})")
+        g = f[kind]
+        out = {name: g[name][()] for name in names if not missing_ok or name in g}
         out["attrs"] = {k: (v.decode() if isinstance(v, bytes) else v) for k, v in g.attrs.items()}
     return out
 

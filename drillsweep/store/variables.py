@@ -236,13 +236,8 @@ BRANCH_VARIABLES = {   # name: (units, long_name); the parameter's own unit is f
 # --- boundary curves (``boundary``) -------------------------------------------------------------
 
 BOUNDARY_VARIABLES = {   # name: (units, long_name); the parameters' own units are filled in
-    "section_point": ("SI: m, m/s, rad, rad/s",
-                      "section point (x, x_dot, theta, phi_dot) at the lobe passage psi = 0"),
-    "period": ("s", "period of the orbit (its crossings lobe passages)"),
+    **{k: BRANCH_VARIABLES[k] for k in ("section_point", "period")},
     "tau": ("1", "the special point's test function at the point (zero on the curve)"),
-    "multipliers_real": ("1", "Floquet multipliers, real part"),
-    "multipliers_imag": ("1", "Floquet multipliers, imaginary part"),
-    "multipliers_abs": ("1", "Floquet multipliers, modulus"),
-    "stick_slip": ("1", "1 if |phi_dot| falls below the stick threshold within the period"),
-    "bit_bounce": ("1", "1 if g < -eta within the period"),
+    **{k: BRANCH_VARIABLES[k] for k in ("multipliers_real", "multipliers_imag", "multipliers_abs",
+                                        "stick_slip", "bit_bounce")},
 }

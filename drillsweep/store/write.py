@@ -460,30 +460,9 @@ def write_branch(path: str | os.PathLike, arrays: dict[str, np.ndarray], param: 
     """A continued branch: group ``branch`` over a ``point`` dimension, with the parameter, the
     section points over (``point``, ``component``) and the per-point records; root and group
     attributes say how it was made (``spec``, ``attrs``)."""
-    from ..provenance import root_attributes
-
-    def fill(f: h5py.File) -> None:
-        set_attrs(f, root_attributes(spec, f"drillsweep continue in {param}"))
-        f.attrs["kind"] = "branch"
-        g = f.create_group("branch")
-        set_attrs(g, attrs)
-        n = arrays["parameter"].shape[0]
-        point = make_scale(g, "point", np.arange(n), "1", "point along the branch")
-        comp = make_scale(g, "component", np.arange(4), "1",
-                          "0 x [m], 1 x_dot [m/s], 2 theta [rad], 3 phi_dot [rad/s]")
-        mult = make_scale(g, "multiplier", np.arange(4), "1", "multiplier index")
-        ds = g.create_dataset("parameter", data=arrays["parameter"])
-        ds.attrs["units"] = units
-        ds.attrs["long_name"] = f"continuation parameter {param}"
-        attach(ds, point)
-        for name, (unit, long_name) in BRANCH_VARIABLES.items():
-            ds = g.create_dataset(name, data=arrays[name])
-            ds.attrs["units"] = unit
-            ds.attrs["long_name"] = long_name
-            second = comp if name == "section_point" else mult
-            attach(ds, point, *((second,) if ds.ndim == 2 else ()))
-
-    _atomic_write(path, overwrite, fill)
+    _write_orbits(path, "branch", f"drillsweep continue in {param}", "point along the branch",
+                  [("parameter", units, f"continuation parameter {param}")], BRANCH_VARIABLES,
+                  arrays, spec, attrs, overwrite)
 
 
 # --- boundary curves (``boundary``) -------------------------------------------------------------
@@ -494,24 +473,37 @@ def write_boundary(path: str | os.PathLike, arrays: dict[str, np.ndarray],
     """A special point's curve in two parameters: group ``boundary`` over a ``point`` dimension,
     with both parameters, the section points over (``point``, ``component``) and the per-point
     records; written atomically like a branch."""
+    _write_orbits(path, "boundary", f"drillsweep boundary in {params[0]}, {params[1]}",
+                  "point along the curve",
+                  [(f"parameter_{k}", unit, f"parameter {name}")
+                   for k, (name, unit) in enumerate(zip(params, units), start=1)],
+                  BOUNDARY_VARIABLES, arrays, spec, attrs, overwrite)
+
+
+def _write_orbits(path, kind: str, title: str, along: str, parameters: list, variables: dict,
+                  arrays: dict[str, np.ndarray], spec: dict, attrs: dict[str, object],
+                  overwrite: bool) -> None:
+    """A file of orbits along a curve (a branch, a boundary): root kind ``kind``, group ``kind``
+    over ``point``, the ``parameters`` (name, units, long_name) first, then ``variables`` (the
+    section point over ``component``, the multipliers over ``multiplier``); atomic."""
     from ..provenance import root_attributes
 
     def fill(f: h5py.File) -> None:
-        set_attrs(f, root_attributes(spec, f"drillsweep boundary in {params[0]}, {params[1]}"))
-        f.attrs["kind"] = "boundary"
-        g = f.create_group("boundary")
+        set_attrs(f, root_attributes(spec, title))
+        f.attrs["kind"] = kind
+        g = f.create_group(kind)
         set_attrs(g, attrs)
-        n = arrays["parameter_1"].shape[0]
-        point = make_scale(g, "point", np.arange(n), "1", "point along the curve")
+        n = arrays[parameters[0][0]].shape[0]
+        point = make_scale(g, "point", np.arange(n), "1", along)
         comp = make_scale(g, "component", np.arange(4), "1",
                           "0 x [m], 1 x_dot [m/s], 2 theta [rad], 3 phi_dot [rad/s]")
         mult = make_scale(g, "multiplier", np.arange(4), "1", "multiplier index")
-        for k, (name, unit) in enumerate(zip(params, units), start=1):
-            ds = g.create_dataset(f"parameter_{k}", data=arrays[f"parameter_{k}"])
+        for name, unit, long_name in parameters:
+            ds = g.create_dataset(name, data=arrays[name])
             ds.attrs["units"] = unit
-            ds.attrs["long_name"] = f"parameter {name}"
+            ds.attrs["long_name"] = long_name
             attach(ds, point)
-        for name, (unit, long_name) in BOUNDARY_VARIABLES.items():
+        for name, (unit, long_name) in variables.items():
             ds = g.create_dataset(name, data=arrays[name])
             ds.attrs["units"] = unit
             ds.attrs["long_name"] = long_name
