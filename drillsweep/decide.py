@@ -15,8 +15,11 @@ A piece decides, and the run stops, when
   inside the unit circle; the last passage is within :data:`DISTANCE_NEAR` of the orbit (scaled
   by :func:`drillsweep.classify.section_scales`: 10 %, the linear neighbourhood); and over the piece
   the distance falls at least at :data:`RATE_FRACTION` of the rate sigma = -ln|mu|_max / T of
-  the leading multiplier (T the orbit's period), or is already below :data:`DISTANCE_FLOOR`,
-  where the integration's noise hides the rate. The run has then entered the orbit's linear
+  the leading multiplier (T the orbit's period), or is already below :data:`DISTANCE_FLOOR`
+  (or :data:`NOISE_FLOOR` times the return map's noise at the orbit), where the integration's
+  noise hides the rate. Where the return map is not smooth to rtol (through stick phases, across
+  the printed torque jump) a Newton that stalls is the orbit when the map's measured noise there
+  is below :data:`ORBIT_NOISE`, 1e-3 of DISTANCE_NEAR (:func:`_converge`). The run has then entered the orbit's linear
   basin: it converges, at the leading multiplier's rate, whatever the span. The orbit's distance
   and the predicted time to reach :data:`DISTANCE_TARGET` are stored (``orbit_distance``,
   ``orbit_eta``).
@@ -79,6 +82,13 @@ from .simulate import Result, check_state, resolve, simulate
 DISTANCE_NEAR = 0.1
 #: Below this scaled distance the approach rate is not measured (the integration's noise).
 DISTANCE_FLOOR = 1e-6
+#: A Newton that stalls is the orbit, for deciding, when its residual and the return map's noise
+#: at its last iterate (the largest scaled |P^p(v) - v| over NOISE_ITERATES iterates v of the map
+#: from it) are below this: 1e-3 of DISTANCE_NEAR (_converge).
+ORBIT_NOISE = 1e-4
+NOISE_ITERATES = 3
+#: ... and below this many times that noise the approach rate is not measured either.
+NOISE_FLOOR = 10.0
 #: The predicted time to reach this scaled distance from the orbit is stored (``orbit_eta``).
 DISTANCE_TARGET = 1e-6
 #: The distance must fall at least at this fraction of the leading multiplier's rate.
@@ -173,10 +183,11 @@ def distances(points: np.ndarray, orbit: np.ndarray, scales: np.ndarray) -> np.n
     return gap.max(axis=2).min(axis=1)
 
 
-def approach(t: np.ndarray, d: np.ndarray, rate: float) -> tuple[bool, float]:
+def approach(t: np.ndarray, d: np.ndarray, rate: float, floor: float = DISTANCE_FLOOR
+             ) -> tuple[bool, float]:
     """(converging, slope): whether ln d falls over the piece at least at RATE_FRACTION x
-    ``rate`` [1/s] (least squares in t), or is at the noise floor."""
-    if d[-1] <= DISTANCE_FLOOR:
+    ``rate`` [1/s] (least squares in t), or is at the noise ``floor``."""
+    if d[-1] <= floor:
         return True, math.nan
     slope = float(np.polyfit(t, np.log(np.maximum(d, 1e-300)), 1)[0])
     return slope <= -RATE_FRACTION * rate, slope
@@ -197,9 +208,10 @@ class Memory:
     known: PeriodicOrbit | None = None
     shot_gate: float = math.inf
     points: np.ndarray | None = None      # the known orbit's section points (orbit_points)
+    noise: float = 0.0                    # the return map's noise at it (map_noise)
 
-    def learn(self, prob: Problem, orbit: PeriodicOrbit) -> None:
-        self.known, self.points = orbit, orbit_points(prob, orbit)
+    def learn(self, prob: Problem, orbit: PeriodicOrbit, noise: float) -> None:
+        self.known, self.points, self.noise = orbit, orbit_points(prob, orbit), noise
 
 
 #: Shooting is tried again when the gate is below this fraction of the last try's.
@@ -222,61 +234,88 @@ def judge(prob: Problem, piece: Result, memory: Memory | None = None) -> _Verdic
     scales = section_scales(c.s_0, c.n_b, c.omega_mr)
     t, pts = sec[:, 0], sec[:, 1:]
     if memory.known is not None:
-        verdict = _on_orbit(memory.known, memory.points, t, pts, scales)
+        verdict = _on_orbit(memory.known, memory.points, t, pts, scales, memory.noise)
         if verdict is not None:
             return verdict
     candidates = _candidate_periods(pts, piece, THRESHOLDS.p_max)
     gate = float(np.max(np.abs(pts[-1] - pts[-1 - candidates[0]]) / scales))
     if gate <= SHOOT_GATE and gate < RETRY_FACTOR * memory.shot_gate:
         memory.shot_gate = gate
-        orbit = _stable_orbit(prob, pts[-1], candidates)
-        if orbit is not None:
-            memory.learn(prob, orbit)
-            verdict = _on_orbit(orbit, memory.points, t, pts, scales)
+        found = _stable_orbit(prob, pts[-1], candidates)
+        if found is not None:
+            memory.learn(prob, *found)
+            verdict = _on_orbit(found[0], memory.points, t, pts, scales, memory.noise)
             if verdict is not None:
                 return verdict
     return _repeat(t, pts, scales)
 
 
-def _stable_orbit(prob: Problem, seed: np.ndarray, candidates: list[int]) -> PeriodicOrbit | None:
+def _stable_orbit(prob: Problem, seed: np.ndarray, candidates: list[int]
+                  ) -> tuple[PeriodicOrbit, float] | None:
     """The stable orbit shooting finds from ``seed`` with the first candidate period that
-    converges, or None. A Newton that stopped at a residual within the shooting tolerance
-    (100 rtol) counts as converged here: across the printed transition's torque jump
-    (g = -eta) the return map is only that accurate (the step control meets a jump of the field;
-    its Jacobian carries the saltation term, kernel.tangent), so the residual stalls at 30-50 rtol
-    at rtol 1e-9 and 1e-10 on bouncing orbits that converge at 1e-8; a class must not hinge on
-    that."""
+    converges, and the return map's noise at it (:func:`_converge`), or None."""
     for p in candidates:
-        orbit = _converge(prob, seed, int(p))
+        orbit, noise = _converge(prob, seed, int(p))
         if orbit.converged:
-            orbit = minimal_period(prob, orbit, shoot=_converge)
-            return orbit if orbit.stable else None
+            orbit = minimal_period(prob, orbit, shoot=lambda pr, s, q: _converge(pr, s, q)[0])
+            if orbit.crossings != p:
+                noise = map_noise(prob, np.asarray(orbit.section_point), orbit.crossings)
+            return (orbit, noise) if orbit.stable else None
     return None
 
 
-def _converge(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
-    """Newton on P^p from ``seed``; a residual stalled within the shooting tolerance is the
-    orbit at the return map's noise (:func:`_stable_orbit`)."""
+def _converge(prob: Problem, seed: np.ndarray, p: int) -> tuple[PeriodicOrbit, float]:
+    """Newton on P^p from ``seed``, and the return map's noise at the orbit (0 for an orbit that
+    converged to the shooting tolerance off the stick band). A Newton that stalled is the orbit
+    here when the map's noise there, and its residual, are below :data:`ORBIT_NOISE`: the class
+    needs the orbit to well inside DISTANCE_NEAR, not to rtol. Where the return map is not
+    smooth to rtol -- across the printed transition's torque jump (g = -eta) and through stick
+    phases, where the slip onset's timing carries the error -- Newton stalls at 30-50 rtol
+    (bouncing orbits) or 1e3-1e4 rtol (stick-slip, measured: iterates of P^2 from the 20278 lbf,
+    20 RPM orbit at 4000 m wander 1e-6-1e-5 at rtol 1e-9), and a class must not hinge on
+    that."""
     orbit = _shoot(prob, seed, p)
-    if orbit.converged or not orbit.residual <= prob.tolerance:
-        return orbit
     u = np.asarray(orbit.section_point, dtype=np.float64)
+    if orbit.converged:
+        sticks = orbit.stick_slip
+        return orbit, (map_noise(prob, u, p) if sticks else 0.0)
+    if not orbit.residual <= ORBIT_NOISE:
+        return orbit, math.inf
+    noise = map_noise(prob, u, p)
+    if not noise <= ORBIT_NOISE:
+        return orbit, noise
     rm = prob.evaluate(u, p)
     if not rm.ok:
-        return orbit
+        return orbit, math.inf
     return _orbit(rm, u, p, prob.scaled_norm(rm.point - u), orbit.iterations, prob.tolerance,
-                  orbit.seed, orbit.wall_time, orbit.rhs_evals, prob)
+                  orbit.seed, orbit.wall_time, orbit.rhs_evals, prob), noise
+
+
+def map_noise(prob: Problem, u: np.ndarray, p: int) -> float:
+    """The return map's noise at a fixed point u: the largest scaled |P^p(v) - v| over
+    :data:`NOISE_ITERATES` iterates v of the map from u (inf when a return fails). At a fixed
+    point of the exact map the iterates stay at u up to the integration's error, which is what
+    this measures."""
+    v, worst = np.asarray(u, dtype=np.float64), 0.0
+    for _ in range(NOISE_ITERATES):
+        rm = prob.evaluate(v, p, jacobian=False)
+        if not rm.ok:
+            return math.inf
+        worst = max(worst, prob.scaled_norm(rm.point - v))
+        v = rm.point
+    return worst
 
 
 def _on_orbit(orbit: PeriodicOrbit, points: np.ndarray, t: np.ndarray, pts: np.ndarray,
-              scales: np.ndarray) -> _Verdict | None:
+              scales: np.ndarray, noise: float = 0.0) -> _Verdict | None:
     """The verdict ``orbit`` if the passages ``pts`` approach the orbit (its section points
-    ``points``) as the module docstring says, else None."""
+    ``points``, known to the return map's ``noise``) as the module docstring says, else
+    None."""
     d = distances(pts, points, scales)
     if d[-1] > DISTANCE_NEAR:
         return None
     rate = -math.log(orbit.max_multiplier) / orbit.period
-    converging, _ = approach(t, d, rate)
+    converging, _ = approach(t, d, rate, max(DISTANCE_FLOOR, NOISE_FLOOR * noise))
     if not converging:
         return None
     return _Verdict("orbit", orbit.crossings, np.asarray(orbit.section_point), orbit.period,

@@ -207,3 +207,25 @@ def test_a_maximum_span_below_the_final_window_is_refused(tmp_path):
     assert len(err) == 1 and "at least 500 s" in err[0] and "got 300 s" in err[0]
     with pytest.raises(InputError, match="at least 500 s"):
         Settings(horizon="decide", classify=True, t_end=499.0, transient=399.0)
+
+
+def test_a_stick_slip_orbit_is_decided_at_its_return_maps_noise():
+    """20278 lbf, 20 RPM at 4000 m: a stable stick-slip orbit of 2 passages (|mu| 0.71). Through
+    its stick phases the return map wanders 1e-6-1e-5 (scaled) at rtol 1e-9, Newton stalls at
+    50-260 rtol, and the point used to run to the maximum span as ``regular`` at 1e-9 while it was
+    decided periodic at 1e-8. Decided on the orbit at both now, known to the map's noise."""
+    point = dict(l_dp=4000.0, F_b=20277.77777779 * LBF, omega_mr=20.0 * RPM)
+    d = {}
+    for rtol in (1e-8, 1e-9):
+        res = decide.run("frequency-sweep", rtol=rtol, atol=rtol / 100, **point, **DECIDE)
+        d[rtol] = res.decision
+        assert (res.decision.kind, res.decision.reason, res.decision.period) == (
+            "periodic", "orbit", 2), rtol
+        assert res.stick_slip
+    assert d[1e-9].decided_at < 3000.0
+    # the map's noise at the orbit is what let it converge: well above the shooting tolerance
+    prob = Problem(*resolve("frequency-sweep", Settings(rtol=1e-9, atol=1e-11, classify=True),
+                            **point))
+    orbit, noise = decide._converge(prob, np.asarray(res.sections[-1][1:]), 2)
+    assert orbit.converged and orbit.stable
+    assert prob.tolerance < noise <= decide.ORBIT_NOISE
