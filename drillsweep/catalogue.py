@@ -225,7 +225,7 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
         found = catalogue_entries(mc.entries, mc.labels, ENTRY_SECTIONS)
         from .transients import analyse as transients_analyse
 
-        transients_analyse(f, mc.assigns, frac, mc.member_entries)
+        transients_analyse(f, mc.numbers, frac, mc.member_entries, mc.alias)
     elif kind == "basins":
         cat, frac = basins(r)
         found = entries(r, cat)

@@ -480,6 +480,7 @@ class _Entry:
     representative: int     # flat grid index
     cloud: np.ndarray       # (n, 3) section points (x, x_dot, phi_dot) [SI], for matching
     stuck: bool = False
+    spread: float = math.nan  # spread() of its passages (NaN: unknown)
 
 
 def _cloud_of_keys(keys: np.ndarray, widths: np.ndarray) -> np.ndarray:
@@ -496,6 +497,24 @@ def _similar(a: float, b: float) -> bool:
     return lo >= SPREAD_FRACTION * hi
 
 
+def _atlas_entry(a: Attractor, widths: np.ndarray, hits: int) -> _Entry:
+    """An atlas attractor's entry. A chaotic one is matched by the cells of its locate passages
+    and their spread; any other by the lobe passages of its window (run on after the locate
+    passages: over the attractor), as an attractor the atlas lacks is: a slowly converging
+    in-contact orbit's locate passages span 16-77 cells (spread 2.6-5.2) at 72-80 RPM
+    (10000 lbf, 4000 m), its window's last passages lie within 4e-6 m of one another."""
+    from .classify import CLASSES
+
+    if int(a.record["attractor_class"]) == CLASSES.index("chaotic"):
+        return _Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths), spread=a.spread)
+    sec = np.asarray(a.record["section_points"], dtype=np.float64)
+    sec = sec[np.isfinite(sec[:, 0])]
+    if not len(sec):
+        return _Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths), spread=a.spread)
+    return _Entry(a.record, a.learned_from, _cloud_of_sections(sec),
+                  spread=spread(cell_keys(sec[:, 1:], widths).tolist(), hits))
+
+
 def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarray,
                  widths: np.ndarray, hits: int, escapes: list[np.ndarray] = ()
                  ) -> tuple[list[_Entry], np.ndarray, list[int]]:
@@ -503,7 +522,7 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
     then attractors only escape members found) and each of its points' local label (-1 failed,
     -2 not catalogued), and the local entry of each of ``escapes`` (the last lobe passages of
     members that found an attractor the atlas lacks; representative -1: no grid point)."""
-    entries = [_Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths)) for a in atlas]
+    entries = [_atlas_entry(a, widths, hits) for a in atlas]
     labels = np.full(len(points), -1, dtype=np.int64)
     stuck_entry = None
     new_entries: list[tuple[int, np.ndarray, float]] = []   # (entry, first keys, spread)
@@ -529,7 +548,7 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
         if near and min(near)[0] <= JOIN_CELLS:
             return min(near)[1]
         new_entries.append((len(entries), keys, sp))
-        entries.append(_Entry(record, representative, cloud))
+        entries.append(_Entry(record, representative, cloud, spread=sp))
         return len(entries) - 1
 
     for n, k in enumerate(points):
@@ -563,10 +582,16 @@ def _escape_record(sec: np.ndarray) -> dict:
 
 
 def entry_distance(a: _Entry, b: _Entry, widths: np.ndarray) -> float:
-    """:func:`set_distance` between two entries' clouds; stuck entries are at 0 from each
-    other and infinitely far from the others."""
+    """:func:`set_distance` between two entries' clouds, infinite when their spreads are not
+    alike (:data:`SPREAD_FRACTION`, as the Tracker labels a start: cells of c = 4 section scales
+    are coarse, and a small in-contact orbit's cells lie within a cell or two of the chaotic
+    state around it; measured along 40-80 RPM at 10000 lbf, 0.55 cells between the chaotic
+    state at 78 RPM, spread 19, and the 77-cell regular state at 76 RPM, spread 5); stuck
+    entries are at 0 from each other and infinitely far from the others."""
     if a.stuck or b.stuck:
         return 0.0 if a.stuck and b.stuck else math.inf
+    if math.isfinite(a.spread) and math.isfinite(b.spread) and not _similar(a.spread, b.spread):
+        return math.inf
     return set_distance(a.cloud, b.cloud, widths)
 
 
@@ -598,16 +623,22 @@ def number_along(latest: dict, local: list, distance, limit: float, n_known: int
 
 def mapped_catalogue(f, r) -> Mapped:
     """Labels (per point), entries, fractions, per value the catalogue number of each of its
-    local entries (its atlas attractors first), and the catalogue number of every escape member
-    that found an attractor the atlas lacks, of a mapped basins or fractions file: per
-    value its entries (:func:`_row_entries`); along a parameter, matched to the latest
+    atlas attractors, and the catalogue number of every escape member that found an attractor
+    the atlas lacks, of a mapped basins or fractions file: per value its entries
+    (:func:`_row_entries`), the atlas's communicating classes joined first (:func:`merged`;
+    chaotic attractors whose escape members reach each other are one); along a parameter, matched to the latest
     occurrence of every attractor numbered so far by :func:`entry_distance`, closest first,
     each at most once, within :data:`MATCH_CELLS`."""
+    from .transients import communicating
+
     kind = str(f.attrs["sweep"])
     g = f[kind]
     mapped = g["mapped"][()].reshape(-1)
     atlases = read_atlases(f)
     hits = int(json_settings(f)["hits"])
+    alias = [coincident(atlas, al, f["atlas"]["widths"][i], hits) for i, (atlas, al)
+             in enumerate(zip(atlases, communicating(f, [len(a) for a in atlases])))]
+    atlases, index = merged(atlases, alias)
     new_escapes = _new_escapes(f)
     member_entries: dict[tuple[int, int], int] = {}
     n0, n1 = g["done"].shape
@@ -616,9 +647,11 @@ def mapped_catalogue(f, r) -> Mapped:
     labels = np.full(n0 * n1, -1, dtype=np.int64)
     glob: list[_Entry] = []
     latest: dict[int, _Entry] = {}
-    fractions, assigns, per_value = [], [], []
+    fractions, numbers, per_value = [], [], []
     for i in range(rows):
         pts = np.arange(i * per_row, (i + 1) * per_row)
+        here = mapped[pts]
+        mapped[pts] = np.where(here >= 0, np.asarray(index[i] + [0])[np.maximum(here, 0)], here)
         widths = f["atlas"]["widths"][i]
         escapes = [(key, sec) for key, (value, sec) in new_escapes.items() if value == i]
         entries, local, found = _row_entries(r, atlases[i], mapped, pts, widths, hits,
@@ -629,7 +662,7 @@ def mapped_catalogue(f, r) -> Mapped:
         lab = np.array([assign[v] if v >= 0 else v for v in local], dtype=np.int64)
         labels[pts] = lab
         fractions.append(lab)
-        assigns.append(assign)
+        numbers.append({a: assign[index[i][a]] for a in range(len(index[i]))})
         member_entries.update({key: assign[e] for (key, _), e in zip(escapes, found)})
         per_value.append({assign[j]: e for j, e in enumerate(entries)})
     frac = np.zeros((rows, len(glob)))
@@ -637,8 +670,51 @@ def mapped_catalogue(f, r) -> Mapped:
         good = lab[lab != -1]
         if good.size:
             frac[i] = np.bincount(good[good >= 0], minlength=len(glob)) / good.size
-    return Mapped(labels, glob, frac[0] if kind == "basins" else frac, assigns, member_entries,
-                  per_value)
+    return Mapped(labels, glob, frac[0] if kind == "basins" else frac, numbers, member_entries,
+                  per_value, alias)
+
+
+def coincident(atlas: list[Attractor], alias: list[int], widths: np.ndarray, hits: int
+               ) -> list[int]:
+    """``alias`` (attractor -> representative) with every two atlas attractors of one value
+    whose entries (:func:`_atlas_entry`) are within :data:`JOIN_CELLS` of each other, spreads
+    alike (:func:`entry_distance`), joined as well: one attractor found twice by learn starts
+    whose locate passages differed (measured at 78 and 80 RPM, 10000 lbf: a start located 130
+    cells of a chaotic transient, another 7 cells of the in-contact orbit's approach, and the
+    windows of both end on that orbit, 0.004 cells apart). The representative of a joined set
+    is its least member."""
+    entries = [_atlas_entry(a, widths, hits) for a in atlas]
+    rep = list(alias)
+
+    def root(a: int) -> int:
+        while rep[a] != a:
+            a = rep[a]
+        return a
+
+    for a in range(len(atlas)):
+        for b in range(a):
+            if entry_distance(entries[a], entries[b], widths) <= JOIN_CELLS:
+                ra, rb = root(a), root(b)
+                rep[max(ra, rb)] = min(ra, rb)
+    return [root(a) for a in range(len(atlas))]
+
+
+def merged(atlases: list[list[Attractor]], alias: list[list[int]]
+           ) -> tuple[list[list[Attractor]], list[list[int]]]:
+    """Each value's atlas with every communicating class (``alias``: attractor ->
+    representative, drillsweep.transients.communicating) joined into its representative: the
+    union of their cells, the representative's record and spread; and per value each old
+    attractor's index in the new atlas."""
+    out, index = [], []
+    for atlas, al in zip(atlases, alias):
+        reps = sorted(set(al))
+        new = [Attractor(np.unique(np.concatenate([atlas[a].keys for a in range(len(atlas))
+                                                   if al[a] == rep])),
+                         atlas[rep].record, atlas[rep].learned_from, atlas[rep].spread)
+               for rep in reps]
+        out.append(new if len(reps) < len(atlas) else atlas)
+        index.append([reps.index(al[a]) for a in range(len(atlas))])
+    return out, index
 
 
 @dataclass(frozen=True)
@@ -648,9 +724,10 @@ class Mapped:
     labels: np.ndarray             # per point: catalogue number, -1 failed, -2 not catalogued
     entries: list                  # per catalogue number: its first _Entry
     fraction: np.ndarray           # first settling: (entries,) or (values, entries)
-    assigns: list                  # per value: local entry -> catalogue number
+    numbers: list                  # per value: atlas attractor -> catalogue number
     member_entries: dict           # (row, member) -> catalogue number of an escape's find
     per_value: list                # per value: catalogue number -> that value's _Entry
+    alias: list                    # per value: atlas attractor -> its communicating class's
 
     def separation(self, widths: np.ndarray) -> tuple[float, tuple]:
         """The smallest distance (entry_distance, in cells of each value) between two

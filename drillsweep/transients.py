@@ -140,16 +140,53 @@ def outcome(rec: dict) -> tuple[int, float, int, float]:
 
 @dataclass(frozen=True)
 class Transient:
-    """What the members of one chaotic atlas attractor say."""
+    """What the members of one chaotic atlas attractor say (pooled over its communicating class,
+    :func:`communicating`)."""
 
     value: int
     attractor: int                 # its number in its value's atlas
     stats: object                  # drillsweep.escape.EscapeStats
     destinations: dict             # atlas attractor (mapper.NEW, STUCK) -> members that went there
+    rows: tuple = ()               # the group's rows pooled (its class's measured attractors)
 
 
-def measured(f) -> list[Transient]:
-    """The statistics of a file's ``transients`` group (its members all done)."""
+def communicating(f, sizes: list[int]) -> list[list[int]]:
+    """Per value, the representative of each atlas attractor's communicating class (its least
+    atlas number): two chaotic attractors whose escape members reach each other -- some of A's
+    members enter B's cells and some of B's enter A's -- are one chaotic state found twice
+    (the research note's second failure mode: a quiet stretch of a chaotic state located as an
+    attractor of its own, with a spread too different to be merged by its cells), and neither is
+    an attractor on its own. Measured along 40-80 RPM at 10000 lbf: at 46 RPM the members of a
+    66-cell piece left for the 384-cell state in 0.53 s, and that state's members entered the
+    piece in 444 s. ``sizes``: the atlas sizes; identity where the file has no complete
+    ensembles."""
+    alias = [list(range(n)) for n in sizes]
+    if GROUP not in f:
+        return alias
+    from .store.transients import done_mask
+
+    if not done_mask(f).all():
+        return alias
+    g = f[GROUP]
+    reach = [np.eye(n, dtype=bool) for n in sizes]
+    for r in range(g["value"].shape[0]):
+        i, a = int(g["value"][r]), int(g["attractor"][r])
+        for d in g["destination"][r][g["escaped"][r] == 1]:
+            if 0 <= d < sizes[i]:
+                reach[i][a, int(d)] = True
+    for i, m in enumerate(reach):
+        for k in range(m.shape[0]):                    # transitive closure (Warshall)
+            m |= m[:, k:k + 1] & m[k:k + 1, :]
+        both = m & m.T
+        alias[i] = [int(np.argmax(both[a])) for a in range(m.shape[0])]
+    return alias
+
+
+def measured(f, alias: list[list[int]] | None = None) -> list[Transient]:
+    """The statistics of a file's ``transients`` group (its members all done), one per row, each
+    pooled over the members of its attractor's communicating class (``alias``, per value: atlas
+    attractor -> representative; default each its own): a member that entered another attractor
+    of its own class did not leave the state; it is censored where its run stopped."""
     from .escape import piece_ends, statistics
     from .mapper import json_settings
 
@@ -157,14 +194,21 @@ def measured(f) -> list[Transient]:
     m = json_settings(f)
     t_max = float(g.attrs["t_max"])
     ends = piece_ends(float(m["piece"]), t_max)
+    value, attractor = g["value"][()].astype(int), g["attractor"][()].astype(int)
+    dest_all, esc_all, time_all = g["destination"][()], g["escaped"][()], g["escape_time"][()]
+    home = ([alias[i][a] for i, a in zip(value, attractor)] if alias is not None
+            else list(range(len(value))))
     out = []
-    for r in range(g["value"].shape[0]):
-        dest = g["destination"][r]
-        escaped = g["escaped"][r]
-        stats = statistics(escaped, g["escape_time"][r], t_max, ends)
+    for r in range(len(value)):
+        rows = [q for q in range(len(value)) if value[q] == value[r] and home[q] == home[r]]
+        dest = np.concatenate([dest_all[q] for q in rows])
+        inside = np.array([alias is not None and 0 <= d < len(alias[value[r]])
+                           and alias[value[r]][d] == home[r] for d in dest], dtype=bool)
+        escaped = np.concatenate([esc_all[q] for q in rows]) * ~inside
+        stats = statistics(escaped, np.concatenate([time_all[q] for q in rows]), t_max, ends)
         went = {int(d): int(np.count_nonzero(dest[escaped == 1] == d))
                 for d in np.unique(dest[escaped == 1])}
-        out.append(Transient(int(g["value"][r]), int(g["attractor"][r]), stats, went))
+        out.append(Transient(int(value[r]), int(attractor[r]), stats, went, tuple(rows)))
     return out
 
 
@@ -187,13 +231,14 @@ def asymptotic(fraction: np.ndarray, moves: dict[int, dict[int, float]]) -> np.n
     return f
 
 
-def analyse(f, assigns: list[dict], fraction: np.ndarray, member_entries: dict | None = None
-            ) -> list[dict] | None:
+def analyse(f, numbers: list[dict], fraction: np.ndarray, member_entries: dict | None = None,
+            alias: list[list[int]] | None = None) -> list[dict] | None:
     """Each measured attractor's statistics under its catalogue number, and the asymptotic
     fractions (per value; the basins' single row), written into the ``transients`` group.
-    ``assigns``: per value, local entry -> catalogue number; ``member_entries``: (row, member)
-    -> catalogue number of a member that found an attractor the atlas lacks
-    (mapper.mapped_catalogue). None when the file has no members, or not all done (a shard)."""
+    ``numbers``: per value, atlas attractor -> catalogue number; ``member_entries``: (row,
+    member) -> catalogue number of a member that found an attractor the atlas lacks; ``alias``:
+    the communicating classes (:func:`communicating`; all from mapper.mapped_catalogue). None
+    when the file has no members, or not all done (a shard)."""
     from .store.transients import done_mask, write_statistics
 
     if GROUP not in f or not done_mask(f).all():
@@ -201,8 +246,8 @@ def analyse(f, assigns: list[dict], fraction: np.ndarray, member_entries: dict |
     frac = np.atleast_2d(np.asarray(fraction, dtype=np.float64))
     rows, moves = [], [dict() for _ in range(frac.shape[0])]
     member_entries = member_entries or {}
-    for r, t in enumerate(measured(f)):
-        gid = assigns[t.value][t.attractor]
+    for r, t in enumerate(measured(f, alias)):
+        gid = numbers[t.value][t.attractor]
         s = t.stats
         rows.append({"entry": gid, "kappa": s.kappa, "kappa_lo": s.kappa_lo,
                      "kappa_hi": s.kappa_hi, "lifetime": s.lifetime,
@@ -210,10 +255,10 @@ def analyse(f, assigns: list[dict], fraction: np.ndarray, member_entries: dict |
                      "escapes": s.escaped, "transient": int(s.transient)})
         went: dict[int, int] = {}
         for d, n in t.destinations.items():
-            if d >= 0 and d in assigns[t.value]:
-                went[assigns[t.value][d]] = went.get(assigns[t.value][d], 0) + n
+            if d >= 0 and d in numbers[t.value]:
+                went[numbers[t.value][d]] = went.get(numbers[t.value][d], 0) + n
         for (rr, _), e in member_entries.items():     # attractors the atlas lacked
-            if rr == r:
+            if rr in t.rows:
                 went[e] = went.get(e, 0) + 1
         total = sum(went.values())
         if s.transient and total:

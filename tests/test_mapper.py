@@ -117,6 +117,76 @@ def test_asymptotic_fractions_follow_the_escapes():
     assert np.allclose(asymptotic(np.array([0.5, 0.5]), {1: {0: 1.0}}), [1.0, 0.0])
 
 
+def _transients_file(path, sizes, rows):
+    """A file with a mapper's settings and a complete transients group: ``rows`` of (value,
+    attractor, destinations per member, escape times per member)."""
+    from drillsweep.store.transients import create_transients
+
+    f = h5py.File(path, "w")
+    f.create_group("atlas").attrs["mapper_json"] = json.dumps(M.MapperSettings().to_dict())
+    create_transients(f, [(v, a) for v, a, _, _ in rows], [0] * len(rows),
+                      {"members": len(rows[0][2]), "t_max": 1000.0, "spread": 1e-6})
+    g = f["transients"]
+    for r, (_, _, dest, times) in enumerate(rows):
+        g["destination"][r] = dest
+        g["escaped"][r] = [1 if d != -1 else 0 for d in dest]
+        g["escape_time"][r] = times
+        g["member_done"][r] = 1
+    return f
+
+
+def test_chaotic_attractors_whose_members_reach_each_other_are_one(tmp_path):
+    from drillsweep.transients import communicating, measured
+
+    # value 0: 0 -> 1 and 1 -> 0 (one state found twice), 2 -> 0 only (a transient into it);
+    # value 1: 0 -> 1 only
+    rows = [(0, 0, [1, 1, -1], [400.0, 500.0, 1000.0]), (0, 1, [0, 0, 0], [0.5, 0.4, 0.6]),
+            (0, 2, [0, -1, -1], [50.0, 1000.0, 1000.0]), (1, 0, [1, -1, -1], [20.0, 1e3, 1e3])]
+    with _transients_file(tmp_path / "t.h5", [3, 2], rows) as f:
+        alias = communicating(f, [3, 2])
+        assert alias == [[0, 0, 2], [0, 1]]
+        t = measured(f, alias)
+        # the pooled class of 0 and 1 has no escape out of it: its members are censored
+        assert t[0].stats.escaped == 0 and t[1].stats.escaped == 0 and t[0].rows == (0, 1)
+        assert t[0].stats.kappa == 0.0
+        assert t[2].stats.escaped == 1 and t[2].destinations == {0: 1}
+        # without the classes each row is its own: 0 and 1 are transients into each other
+        plain = measured(f)
+        assert plain[0].stats.escaped == 2 and plain[1].stats.escaped == 3
+
+
+def _orbit_attractor(x, cls=3, keys=(1, 2, 3), spread=3.0, n=32):
+    sec = np.zeros((n, 5))
+    sec[:, 0] = np.arange(n)
+    sec[:, 1] = x
+    sec[:, 4] = 5.0
+    return M.Attractor(np.array(keys, np.int64), {"attractor_class": cls, "section_points": sec},
+                       0, spread)
+
+
+def test_atlas_attractors_whose_windows_coincide_are_joined():
+    widths = np.array([1e-3, 1e-3, 1.0])
+    # 0 and 2 located different cells, but their windows end on the same orbit; 1 is elsewhere
+    atlas = [_orbit_attractor(1.778e-3, keys=(1, 2, 3, 4, 5), spread=5.2),
+             _orbit_attractor(9.0e-3), _orbit_attractor(1.779e-3, keys=(7,), spread=1.8)]
+    assert M.coincident(atlas, [0, 1, 2], widths, 10) == [0, 1, 0]
+    new, index = M.merged([atlas], [[0, 1, 0]])
+    assert index == [[0, 1, 0]] and len(new[0]) == 2
+    assert new[0][0].keys.tolist() == [1, 2, 3, 4, 5, 7]
+    # a chaotic attractor is matched by its located cells, not by its window's last passages
+    chaotic = [_orbit_attractor(1.778e-3, cls=2, keys=(10, 11), spread=5.0), atlas[0]]
+    assert M.coincident(chaotic, [0, 1], widths, 10) == [0, 1]
+
+
+def test_entries_with_unlike_spreads_are_not_the_same_attractor():
+    widths = np.array([1.0, 1.0, 1.0])
+    cloud = np.zeros((4, 3))
+    a = M._Entry({}, 0, cloud, spread=19.4)
+    assert M.entry_distance(a, M._Entry({}, 1, cloud + 0.5, spread=5.2), widths) == np.inf
+    assert M.entry_distance(a, M._Entry({}, 1, cloud + 0.5, spread=15.0), widths) == 0.5
+    assert M.entry_distance(a, M._Entry({}, 1, cloud + 0.5), widths) == 0.5
+
+
 def test_learn_points_spread_over_the_grid():
     assert M.learn_points(100, 4) == [0, 25, 50, 75]
     assert M.learn_points(3, 16) == [0, 1, 2]

@@ -90,6 +90,7 @@ def read_transients(f: h5py.File) -> dict | None:
         return None
     g = f[GROUP]
     out = {name: g[name][()] for name, _ in STATS_FIELDS}
+    out["value"] = g["value"][()]
     out["fraction_asymptotic"] = g["fraction_asymptotic"][()]
     out["members"] = int(g.attrs["members"])
     out["t_max"] = float(g.attrs["t_max"])
@@ -107,6 +108,8 @@ def transient_lines(tr: dict | None, fraction: np.ndarray | None = None) -> list
     entries = tr["entry"].tolist()
     for e in sorted(set(entries)):
         rows = [r for r, v in enumerate(entries) if v == e]
+        # one row per value (the rows of one communicating class carry the same statistics)
+        rows = [r for n, r in enumerate(rows) if tr["value"][r] not in tr["value"][rows[:n]]]
         if len(rows) > 1:                         # along a parameter: one line per entry
             tr_rows = [r for r in rows if tr["transient"][r]]
             line = f"A{e}: chaotic at {len(rows)} values: "
