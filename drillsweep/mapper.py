@@ -44,7 +44,10 @@ from the end of its locate passages for :data:`drillsweep.decide.FINAL_WINDOW` s
 tangent (class with the exponent, flags, extrema and last passages: over the attractor, not over
 a start's transient).
 Along a parameter (``fractions``), attractors of neighbouring values are matched by the
-modified Hausdorff distance between their cells (:func:`set_distance`), closest first.
+modified Hausdorff distance between their cells (:func:`set_distance`), closest first, only
+when their spreads are alike (:func:`entry_distance`); before that, at each value, atlas
+attractors found twice are joined (:func:`coincident`, and chaotic ones whose escape members
+reach each other, drillsweep.transients.communicating; docs/MODEL.md).
 """
 
 from __future__ import annotations
