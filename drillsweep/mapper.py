@@ -194,7 +194,12 @@ class Tracker:
     distinct cells it visits is within :data:`SPREAD_FRACTION` of that attractor's spread, both
     ways (a start parked on the small orbit does not look like the chaotic state that passes
     through its cells, nor a start on the chaotic state like the orbit). ``home``:
-    an escape member's own attractor, which its recurrences do not count as new."""
+    an escape member's own attractor, which its recurrences do not count as new; a new
+    attractor it finds is located twice: the second locate window must fall in the first one's
+    cells (LOCATE_SEEN of it), as the passages of an attractor do. Its home's cells are not in
+    its atlas, and a quiet stretch of a chaotic home passes one window (measured at 64-66 RPM, 10000 lbf, 4000 m: members of the chaotic state located
+    states of spread 9-11 against its 23, and run on from there each went back into the
+    chaotic state within 500 s)."""
 
     m: MapperSettings
     cells: tuple = ()                  # per attractor, sorted keys
@@ -211,6 +216,7 @@ class Tracker:
     found_spread: float = math.nan     # ... and its spread
     n_seen: int = 0                    # passages fed so far
     streak_first: int = -1             # the first passage of the streak that labelled it
+    confirming: tuple | None = None    # an escape member's first locate window (keys, spread)
     _recur_first: int = -1
 
     def feed(self, keys: np.ndarray) -> int:
@@ -246,10 +252,19 @@ class Tracker:
             sp = spread(self.locating, self.m.hits)
             if inside >= LOCATE_SEEN and not (self.home is not None
                                               and alike(self.home[0], self.home[1], found, sp)):
-                self.label, self.found, self.found_spread = NEW, found, sp
-                return True
+                if self.home is not None and self.confirming is None:
+                    # an escape member's find is located twice (its home's cells are not in its
+                    # atlas, so a quiet stretch of the home could pass for a new attractor)
+                    self.confirming = (found, sp)
+                    self.locating, self.seen = [], self.seen | set(self.locating)
+                    return False
+                if self.confirming is None or np.isin(
+                        self.locating, self.confirming[0]).mean() >= LOCATE_SEEN:
+                    found, sp = self.confirming or (found, sp)
+                    self.label, self.found, self.found_spread = NEW, found, sp
+                    return True
             self.visited, self.recurring = set(self.locating), 0     # still on its way
-            self.locating = self.seen = None
+            self.locating = self.seen = self.confirming = None
             return False
         if key in self.visited:
             self.recurring += 1

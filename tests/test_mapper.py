@@ -50,10 +50,29 @@ def test_an_escape_member_recurring_on_its_own_attractor_has_not_left_it():
     home = (np.array([1, 2, 3], np.int64), 3.0)
     t = M.Tracker(settings(), (), (), home=home)
     assert t.feed(np.array([1, 2, 3] * 12, np.int64)) == 36 and t.label is None
-    # then it moves to a cycle of its own: found after its recurrences and locate, and the
-    # streak starts at the first recurrence of the new cycle
-    assert t.feed(np.array([7, 8] * 20, np.int64)) == 2 + 5 + 10 and t.label == M.NEW
+    # then it moves to a cycle of its own: found after its recurrences and two locate windows
+    # (a member's find is located twice), and the streak starts at the first recurrence of
+    # the new cycle
+    assert t.feed(np.array([7, 8] * 20, np.int64)) == 2 + 5 + 10 + 10 and t.label == M.NEW
     assert t.found.tolist() == [7, 8] and t.streak_first == 36 + 2
+
+
+def test_an_escape_members_quiet_stretch_of_its_home_is_not_a_new_attractor():
+    home = (np.array(range(1, 13), np.int64), 10.0)
+    m = settings(hits=10)
+    wide = [1, 5, 9, 2, 6, 10, 3, 7, 11, 4, 8, 12]
+    # a stretch on two of its home's cells (36-47) passes one locate window (34-43), then the
+    # member moves on through the home (on two other cells, then on all): its second window is
+    # not in the first one's cells
+    seq = np.array(wide * 3 + [1, 2] * 6 + [3, 4] * 6 + wide * 4, np.int64)
+    t = M.Tracker(m, (), (), home=home)
+    assert t.feed(seq) == len(seq) and t.label is None
+    # a grid start takes the stretch for an attractor; a member that stays on it finds it too
+    plain = M.Tracker(m)
+    assert plain.feed(seq) < len(seq) and plain.label == M.NEW
+    t = M.Tracker(m, (), (), home=home)
+    assert t.feed(np.array(wide * 3 + [1, 2] * 20, np.int64)) == 54 and t.label == M.NEW
+    assert t.found.tolist() == [1, 2, 8, 12]
 
 
 def test_consecutive_hits_on_a_known_attractor_label_the_start():
