@@ -194,7 +194,13 @@ class Tracker:
     distinct cells it visits is within :data:`SPREAD_FRACTION` of that attractor's spread, both
     ways (a start parked on the small orbit does not look like the chaotic state that passes
     through its cells, nor a start on the chaotic state like the orbit). ``home``:
-    an escape member's own attractor, which its recurrences do not count as new; a new
+    an escape member's own attractor, which its recurrences do not count as new. A member's
+    arrival on another attractor is confirmed: after the streak of ``hits`` passages,
+    LOCATE_SEEN of the next ``locate`` passages must fall in that attractor's cells too (its
+    escape time is still the streak's first passage). Measured at 72, 76 and 80 RPM
+    (10000 lbf, 4000 m): members of the chaotic state passed 30 passages through the cells of
+    the in-contact orbit's slow approach and were counted as escaped within 0.02-85 s, while
+    ``escape`` from the zero start's state gives lifetimes of 1.6e3-3.1e4 s. A new
     attractor it finds is located twice: the second locate window must fall in the first one's
     cells (LOCATE_SEEN of it), as the passages of an attractor do. Its home's cells are not in
     its atlas, and a quiet stretch of a chaotic home passes one window (measured at 64-66 RPM, 10000 lbf, 4000 m: members of the chaotic state located
@@ -217,6 +223,7 @@ class Tracker:
     n_seen: int = 0                    # passages fed so far
     streak_first: int = -1             # the first passage of the streak that labelled it
     confirming: tuple | None = None    # an escape member's first locate window (keys, spread)
+    pending: tuple | None = None       # an escape member's arrival: (attractor, streak, inside)
     _recur_first: int = -1
 
     def feed(self, keys: np.ndarray) -> int:
@@ -233,11 +240,25 @@ class Tracker:
             self.n_seen += 1
             self.recent = (self.recent + [key])[-self.m.hits:]
             self.counts = np.where(inside[n], self.counts + 1, 0)
+            if self.pending is not None:        # an escape member's arrival, being confirmed
+                a, first, passages = self.pending
+                passages.append(bool(inside[n, a]))
+                if len(passages) < self.m.locate:
+                    continue
+                self.pending = None
+                if np.mean(passages) >= LOCATE_SEEN:
+                    self.label, self.streak_first = a, first
+                    return n + 1
+                self.counts[:] = 0
+                continue
             for a in np.flatnonzero(self.counts >= self.m.hits):
                 if _similar(len(set(self.recent)), self.spreads[a]):
+                    if self.home is not None:
+                        self.pending = (int(a), self.n_seen - self.m.hits, [])
+                        break
                     self.label, self.streak_first = int(a), self.n_seen - self.m.hits
                     return n + 1
-            if self._recur(key):
+            if self.pending is None and self._recur(key):
                 self.streak_first = self._recur_first
                 return n + 1
         return len(keys)

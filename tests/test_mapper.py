@@ -75,6 +75,23 @@ def test_an_escape_members_quiet_stretch_of_its_home_is_not_a_new_attractor():
     assert t.found.tolist() == [1, 2, 8, 12]
 
 
+def test_an_escape_members_arrival_is_confirmed_before_it_counts():
+    home = (np.array([1, 2, 3, 4, 5, 6], np.int64), 6.0)
+    cells = (np.array([7, 8], np.int64),)
+    m = settings(hits=3)
+    # three passages in the other attractor's cells, then back home: not an escape
+    t = M.Tracker(m, cells, (2.0,), home=home)
+    passing = [1, 2, 3, 4, 5, 6] + [7, 8, 7] + [1, 2, 3, 4, 5, 6] * 3
+    assert t.feed(np.array(passing, np.int64)) == len(passing) and t.label is None
+    # one that stays there: labelled, its escape at the streak's first passage
+    t = M.Tracker(m, cells, (2.0,), home=home)
+    assert t.feed(np.array([1, 2, 3, 4, 5, 6] + [7, 8] * 10, np.int64)) == 6 + 3 + 10
+    assert t.label == 0 and t.streak_first == 6
+    # a grid start is labelled at the streak (no confirmation)
+    t = M.Tracker(m, cells, (2.0,))
+    assert t.feed(np.array(passing, np.int64)) == 9 and t.label == 0
+
+
 def test_consecutive_hits_on_a_known_attractor_label_the_start():
     cells = (np.array([5, 6], np.int64), np.array([7, 9], np.int64))
     t = M.Tracker(settings(), cells, (1.0, 1.0))
