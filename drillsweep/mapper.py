@@ -356,8 +356,9 @@ class MapRun:
                     at = float(times[tracker.streak_first])
                     break
         placed = pieces[-1].handover() if pieces[-1].ok else (y0, phi_mr0)
-        if self.learning and tracker.label == NEW:
-            # the attractor's own window, with the exponent: its class, flags and extrema
+        if (self.learning or self.home is not None) and tracker.label == NEW:
+            # the attractor's own window, with the exponent: its class, flags and extrema (a
+            # learn start's, or an escape member's that found one the atlas lacks)
             state, phi = placed
             window = base.replace(t_end=FINAL_WINDOW, max_sections=max(
                 base.max_sections, math.ceil(FINAL_WINDOW / self.m.piece * keep)))
@@ -555,12 +556,13 @@ def _atlas_entry(a: Attractor, widths: np.ndarray, hits: int) -> _Entry:
 
 
 def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarray,
-                 widths: np.ndarray, hits: int, escapes: list[np.ndarray] = ()
+                 widths: np.ndarray, hits: int, escapes: list[tuple] = ()
                  ) -> tuple[list[_Entry], np.ndarray, list[int]]:
     """The entries of one value (its atlas, then new attractors and stuck starts in point order,
     then attractors only escape members found) and each of its points' local label (-1 failed,
     -2 not catalogued), and the local entry of each of ``escapes`` (the last lobe passages of
-    members that found an attractor the atlas lacks; representative -1: no grid point)."""
+    members that found an attractor the atlas lacks, with what their windows say of it;
+    representative -1: no grid point)."""
     entries = [_atlas_entry(a, widths, hits) for a in atlas]
     labels = np.full(len(points), -1, dtype=np.int64)
     stuck_entry = None
@@ -605,14 +607,18 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
             labels[n] = stuck_entry
         else:                                            # NEW: join, or open an entry
             labels[n] = place(r.sections[k], _record(r, k), int(k))
-    found = [place(sec, _escape_record(sec), -1) for sec in escapes]
+    found = [place(sec, _escape_record(sec, rec), -1) for sec, rec in escapes]
     return entries, labels, found
 
 
-def _escape_record(sec: np.ndarray) -> dict:
-    """What a member's last passages say of an attractor only escape members found: its
-    section points and x / phi_dot range over them (no window: class and flags unknown, -1)."""
+def _escape_record(sec: np.ndarray, window: dict) -> dict:
+    """What a member says of an attractor only escape members found: the class, flags and
+    extrema of its window over it (store.transients.destination_record), and its last passages;
+    in a file written before members had windows (class -1), x / phi_dot range over those
+    passages."""
     s = sec[np.isfinite(sec[:, 0])]
+    if int(window["attractor_class"]) >= 0:
+        return {**window, "section_points": sec}
     return {"attractor_class": -1, "stick_slip": -1, "bit_bounce": -1, "period": -1,
             "x_max": float(s[:, 1].max()) if len(s) else math.nan,
             "x_min": float(s[:, 1].min()) if len(s) else math.nan,
@@ -692,9 +698,10 @@ def mapped_catalogue(f, r) -> Mapped:
         here = mapped[pts]
         mapped[pts] = np.where(here >= 0, np.asarray(index[i] + [0])[np.maximum(here, 0)], here)
         widths = f["atlas"]["widths"][i]
-        escapes = [(key, sec) for key, (value, sec) in new_escapes.items() if value == i]
+        escapes = [(key, (sec, rec)) for key, (value, sec, rec) in new_escapes.items()
+                   if value == i]
         entries, local, found = _row_entries(r, atlases[i], mapped, pts, widths, hits,
-                                             [sec for _, sec in escapes])
+                                             [found for _, found in escapes])
         assign = number_along(latest, entries, lambda a, b: entry_distance(a, b, widths),
                               MATCH_CELLS, len(glob))
         glob += [e for j, e in enumerate(entries) if assign[j] >= len(glob)]
@@ -787,9 +794,12 @@ class Mapped:
         return best, where
 
 
-def _new_escapes(f) -> dict[tuple[int, int], tuple[int, np.ndarray]]:
-    """(row, member) -> (value, last passages) of the escape members that found an attractor
-    the atlas lacks (drillsweep.transients; none without the group or with members not done)."""
+def _new_escapes(f) -> dict[tuple[int, int], tuple[int, np.ndarray, dict]]:
+    """(row, member) -> (value, last passages, what its window says) of the escape members
+    that found an attractor the atlas lacks (drillsweep.transients; none without the group or
+    with members not done)."""
+    from .store.transients import destination_record
+
     if "transients" not in f:
         return {}
     g = f["transients"]
@@ -797,7 +807,7 @@ def _new_escapes(f) -> dict[tuple[int, int], tuple[int, np.ndarray]]:
     if not done.all():
         return {}
     value, sec = g["value"][()], g["destination_sections"]
-    return {(int(r), int(k)): (int(value[r]), sec[r, k])
+    return {(int(r), int(k)): (int(value[r]), sec[r, k], destination_record(g, r, k))
             for r, k in zip(*np.nonzero((dest == NEW) & done))}
 
 

@@ -96,6 +96,7 @@ def run(spec, writer, backend, quiet: bool = False) -> None:
     """Run the members not yet done into the file's ``transients`` group (created here)."""
     import sys
 
+    from .mapper import NEW
     from .store.transients import create_transients, done_mask, write_member
     from .sweep import _Interrupts
 
@@ -123,7 +124,8 @@ def run(spec, writer, backend, quiet: bool = False) -> None:
               file=sys.stderr)
     with _Interrupts(), backend:
         for (r, k), rec in backend.map(wave):
-            write_member(f, r, k, *outcome(rec), rec["section_points"])
+            out = outcome(rec)
+            write_member(f, r, k, *out, rec["section_points"], rec if out[2] == NEW else None)
 
 
 def outcome(rec: dict) -> tuple[int, float, int, float]:

@@ -223,6 +223,29 @@ def test_entries_with_unlike_spreads_are_not_the_same_attractor():
     assert M.entry_distance(a, M._Entry({}, 1, cloud + 0.5), widths) == 0.5
 
 
+def test_a_members_find_keeps_what_its_window_says(tmp_path):
+    from drillsweep.store.transients import (DESTINATION_FIELDS, create_transients,
+                                             destination_record, write_member)
+
+    window = {"attractor_class": 0, "stick_slip": 0, "bit_bounce": 1, "period": 1,
+              "x_max": 2.3e-3, "x_min": 0.8e-3, "phidot_max": 7.9, "phidot_min": 7.3}
+    sec = np.full((32, 5), np.nan)
+    sec[:4] = [[1.0, 1.7e-3, 0.0, 0.1, 7.5]] * 4
+    with h5py.File(tmp_path / "t.h5", "w") as f:
+        create_transients(f, [(0, 0)], [0], {"members": 2, "t_max": 100.0, "spread": 1e-6})
+        write_member(f, 0, 0, 1, 50.0, M.NEW, 100.0, sec, {**window, "section_points": sec})
+        write_member(f, 0, 1, 0, 100.0, -1, 100.0, sec)
+        g = f["transients"]
+        assert destination_record(g, 0, 0) == window
+        assert destination_record(g, 0, 1)["attractor_class"] == -1
+        rec = M._escape_record(sec, destination_record(g, 0, 0))
+        assert rec["attractor_class"] == 0 and rec["x_max"] == 2.3e-3
+        for name, _, _ in DESTINATION_FIELDS:        # a file from before the windows
+            del g[name]
+        old = M._escape_record(sec, destination_record(g, 0, 0))
+        assert old["attractor_class"] == -1 and old["x_max"] == 1.7e-3
+
+
 def test_learn_points_spread_over_the_grid():
     assert M.learn_points(100, 4) == [0, 25, 50, 75]
     assert M.learn_points(3, 16) == [0, 1, 2]

@@ -28,6 +28,16 @@ GROUP = "transients"
 SECTIONS = 32
 MEMBER_FIELDS = (("member_done", "i1", 0), ("escaped", "i1", -1), ("escape_time", "f8", np.nan),
                  ("destination", "i2", -1), ("member_simulated", "f8", np.nan))
+#: What a member that found an attractor the atlas lacks says of it, from its own window over it
+#: (class code, flags, period; -1 unknown) and its extrema [m, rad/s].
+DESTINATION_FIELDS = (("destination_class", "i1", -1), ("destination_stick_slip", "i1", -1),
+                      ("destination_bit_bounce", "i1", -1), ("destination_period", "i4", -1),
+                      ("destination_x_max", "f8", np.nan), ("destination_x_min", "f8", np.nan),
+                      ("destination_phidot_max", "f8", np.nan),
+                      ("destination_phidot_min", "f8", np.nan))
+#: ... under the names of a catalogue entry's record.
+RECORD_NAMES = ("attractor_class", "stick_slip", "bit_bounce", "period", "x_max", "x_min",
+                "phidot_max", "phidot_min")
 STATS_FIELDS = (("entry", "i8"), ("kappa", "f8"), ("kappa_lo", "f8"), ("kappa_hi", "f8"),
                 ("lifetime", "f8"), ("lifetime_lo", "f8"), ("lifetime_hi", "f8"),
                 ("escapes", "i8"), ("transient", "i1"))
@@ -41,7 +51,7 @@ def create_transients(f: h5py.File, entries: list[tuple[int, int]], learned_from
     g.create_dataset("value", data=np.array([i for i, _ in entries], dtype=np.int32))
     g.create_dataset("attractor", data=np.array([e for _, e in entries], dtype=np.int32))
     g.create_dataset("learned_from", data=np.array(learned_from, dtype=np.int64))
-    for name, dtype, fill in MEMBER_FIELDS:
+    for name, dtype, fill in MEMBER_FIELDS + DESTINATION_FIELDS:
         g.create_dataset(name, data=np.full((n, members), fill, dtype=dtype), fillvalue=fill)
     g.create_dataset("destination_sections", data=np.full((n, members, SECTIONS, 5), np.nan),
                      fillvalue=np.nan)
@@ -56,10 +66,14 @@ def done_mask(f: h5py.File) -> np.ndarray:
 
 
 def write_member(f: h5py.File, r: int, k: int, escaped: int, time: float, destination: int,
-                 simulated: float, sections: np.ndarray) -> None:
-    """One member's outcome, the time it integrated and its last lobe passages, its done flag
-    last."""
+                 simulated: float, sections: np.ndarray, record: dict | None = None) -> None:
+    """One member's outcome, the time it integrated, its last lobe passages and (``record``,
+    for one that found an attractor the atlas lacks) what its window says of that attractor
+    (:data:`RECORD_NAMES`), its done flag last."""
     g = f[GROUP]
+    if record is not None:
+        for (name, _, _), key in zip(DESTINATION_FIELDS, RECORD_NAMES):
+            g[name][r, k] = record[key]
     g["destination_sections"][r, k] = sections
     g["member_simulated"][r, k] = simulated
     g["escaped"][r, k] = escaped
@@ -67,6 +81,13 @@ def write_member(f: h5py.File, r: int, k: int, escaped: int, time: float, destin
     g["destination"][r, k] = destination
     f.flush()
     g["member_done"][r, k] = 1
+
+
+def destination_record(g: h5py.Group, r: int, k: int) -> dict:
+    """What member (r, k) says of the attractor it found (:data:`RECORD_NAMES`; unknown, -1 and
+    NaN, in a file written before these fields)."""
+    return {key: (g[name][r, k].item() if name in g else fill)
+            for (name, _, fill), key in zip(DESTINATION_FIELDS, RECORD_NAMES)}
 
 
 def write_statistics(f: h5py.File, rows: list[dict], asymptotic: np.ndarray) -> None:
