@@ -323,14 +323,21 @@ def _shoot(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
         if it == MAX_ITERATIONS:
             break
         lam = 1.0
-        for _ in range(MAX_HALVINGS + 1):
+        for k in range(MAX_HALVINGS + 1):
             trial = u + lam * d
-            rm_t = prob.evaluate(trial, p) if trial[3] > 0.0 else None
+            # the full step with DP (near the orbit it is taken), the halved ones without: the
+            # point is the same bit for bit with and without the tangent, which only the taken
+            # step needs (measured on the decided map: 3 in 4 trials are halvings of failing
+            # Newtons, and DP doubles a return's cost)
+            rm_t = prob.evaluate(trial, p, jacobian=k == 0) if trial[3] > 0.0 else None
             if rm_t is not None:
                 rhs += int(rm_t.obs[K.O_N_RHS])
                 if rm_t.ok:
                     r_t = prob.scaled_norm(rm_t.point - trial)
                     if r_t < r:
+                        if k > 0:
+                            rm_t = prob.evaluate(trial, p)
+                            rhs += int(rm_t.obs[K.O_N_RHS])
                         break
             lam *= 0.5
         else:

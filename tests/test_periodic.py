@@ -194,3 +194,22 @@ def test_a_stick_slip_orbit_converges_at_the_return_maps_noise_floor():
     # the multipliers come from the periodic QR of the 12 one-passage factors: the stick phases'
     # contraction appears as it is, not as the explicit product's roundoff (about 1e-16)
     assert np.min(orbit.multipliers_abs) < 1e-30
+
+
+@pytest.mark.parametrize("model, changes", [
+    ("frequency-sweep", {"l_dp": 4000.0, "F_b": 20277.78 * 4.4482216152605,
+                         "omega_mr": 20 * 2 * math.pi / 60}),           # sticks and bounces
+    ("bit-bounce", {}),
+])
+def test_a_return_is_the_same_with_and_without_its_jacobian(model, changes):
+    """The tangent rides along: the step control sees the state only, so P^p(u), its time and
+    the observers are the same bit for bit with and without DP. Newton's halved trial steps are
+    evaluated without DP on that ground (periodic._shoot)."""
+    r = simulate(model, settings=Settings(t_end=200.0, transient=100.0, classify=True), **changes)
+    prob = PO.Problem(r.params, r.settings)
+    u = np.asarray(r.sections)[-1, 1:]
+    for p in (1, 3):
+        a, b = prob.evaluate(u, p), prob.evaluate(u, p, jacobian=False)
+        assert a.ok and b.ok
+        assert np.array_equal(a.point, b.point) and a.time == b.time
+        assert np.array_equal(a.obs, b.obs)
