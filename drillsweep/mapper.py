@@ -158,10 +158,16 @@ def set_distance(a: np.ndarray, b: np.ndarray, widths: np.ndarray) -> float:
     does not hinge on the one cell a short locate window visited and the other's did not:
     measured along 2650-2750 m, the large attractor at neighbouring lengths is 0.7-0.9 cells
     from itself and 5-5.5 cells from the small state (Hausdorff 2-4 and 11)."""
+    return max(directed_distance(a, b, widths), directed_distance(b, a, widths))
+
+
+def directed_distance(a: np.ndarray, b: np.ndarray, widths: np.ndarray) -> float:
+    """The mean distance from a point of cloud ``a`` to the nearest of ``b`` (L-infinity, in
+    cells of ``widths``): how far a sample ``a`` lies from a set ``b``."""
     if not len(a) or not len(b):
         return math.inf
     d = np.max(np.abs(a[:, None, :] - b[None, :, :]) / widths, axis=2)
-    return float(max(d.min(axis=1).mean(), d.min(axis=0).mean()))
+    return float(d.min(axis=1).mean())
 
 
 def share(a: np.ndarray, b: np.ndarray) -> float:
@@ -538,21 +544,27 @@ def _similar(a: float, b: float) -> bool:
 
 
 def _atlas_entry(a: Attractor, widths: np.ndarray, hits: int) -> _Entry:
-    """An atlas attractor's entry. A chaotic one is matched by the cells of its locate passages
-    and their spread; any other by the lobe passages of its window (run on after the locate
-    passages: over the attractor), as an attractor the atlas lacks is: a slowly converging
-    in-contact orbit's locate passages span 16-77 cells (spread 2.6-5.2) at 72-80 RPM
-    (10000 lbf, 4000 m), its window's last passages lie within 4e-6 m of one another."""
+    """An atlas attractor's entry, matched by the cells of its locate passages and their
+    spread, or, for one that is not chaotic and whose window (run on after the locate
+    passages: over the attractor) visits fewer than SPREAD_FRACTION as many cells per stretch,
+    by the window's last lobe passages: its locate passages were an approach. (A slowly
+    converging in-contact orbit's locate passages span 16-77 cells, spread 2.6-5.2, at 72-80
+    RPM, 10000 lbf, 4000 m, while its window's last passages lie within 4e-6 m of one another;
+    a large stick-slipping attractor's window, spread 28 as its locate passages, is a sparse
+    sample of its 300 cells.)"""
     from .classify import CLASSES
 
+    keys = _Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths), spread=a.spread)
     if int(a.record["attractor_class"]) == CLASSES.index("chaotic"):
-        return _Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths), spread=a.spread)
+        return keys
     sec = np.asarray(a.record["section_points"], dtype=np.float64)
     sec = sec[np.isfinite(sec[:, 0])]
     if not len(sec):
-        return _Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths), spread=a.spread)
-    return _Entry(a.record, a.learned_from, _cloud_of_sections(sec),
-                  spread=spread(cell_keys(sec[:, 1:], widths).tolist(), hits))
+        return keys
+    sp = spread(cell_keys(sec[:, 1:], widths).tolist(), hits)
+    if _similar(sp, a.spread) or sp > a.spread:
+        return keys
+    return _Entry(a.record, a.learned_from, _cloud_of_sections(sec), spread=sp)
 
 
 def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarray,
@@ -582,9 +594,12 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
         for e, first, first_sp in new_entries:
             if alike(first, first_sp, keys, sp):
                 return e
-        # (the distance is the larger mean of the two ways: a small orbit inside a chaotic
-        # state's cloud is near it one way and far the other)
-        near = [(set_distance(cloud, entries[e].cloud, widths), e)
+        # (the larger mean of the two ways: a small orbit inside a chaotic state's cloud is
+        # near it one way and far the other; or, to an entry that visits cells alike, one way,
+        # from its 32 passages, a sparse sample of the attractor, to the entry's cells)
+        near = [(min(set_distance(cloud, entries[e].cloud, widths),
+                     directed_distance(cloud, entries[e].cloud, widths)
+                     if _similar(sp, entries[e].spread) else math.inf), e)
                 for e in [*range(len(atlas)), *(e for e, _, _ in new_entries)]]
         if near and min(near)[0] <= JOIN_CELLS:
             return min(near)[1]

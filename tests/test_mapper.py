@@ -202,16 +202,20 @@ def _orbit_attractor(x, cls=3, keys=(1, 2, 3), spread=3.0, n=32):
 
 def test_atlas_attractors_whose_windows_coincide_are_joined():
     widths = np.array([1e-3, 1e-3, 1.0])
-    # 0 and 2 located different cells, but their windows end on the same orbit; 1 is elsewhere
+    # 0 and 2 located different cells of their approaches (spreads 5.2 and 3), but their
+    # windows end on the same orbit (spread 1); 1 is elsewhere
     atlas = [_orbit_attractor(1.778e-3, keys=(1, 2, 3, 4, 5), spread=5.2),
-             _orbit_attractor(9.0e-3), _orbit_attractor(1.779e-3, keys=(7,), spread=1.8)]
+             _orbit_attractor(9.0e-3), _orbit_attractor(1.779e-3, keys=(7,), spread=3.0)]
     assert M.coincident(atlas, [0, 1, 2], widths, 10) == [0, 1, 0]
     new, index = M.merged([atlas], [[0, 1, 0]])
     assert index == [[0, 1, 0]] and len(new[0]) == 2
     assert new[0][0].keys.tolist() == [1, 2, 3, 4, 5, 7]
-    # a chaotic attractor is matched by its located cells, not by its window's last passages
+    # a chaotic attractor is matched by its located cells, not by its window's last passages,
+    # and so is one whose window visits cells as its locate passages did (not an approach)
     chaotic = [_orbit_attractor(1.778e-3, cls=2, keys=(10, 11), spread=5.0), atlas[0]]
     assert M.coincident(chaotic, [0, 1], widths, 10) == [0, 1]
+    settled = [_orbit_attractor(1.778e-3, keys=(10, 11), spread=1.0), atlas[0]]
+    assert M.coincident(settled, [0, 1], widths, 10) == [0, 1]
 
 
 def test_entries_with_unlike_spreads_are_not_the_same_attractor():
