@@ -218,9 +218,11 @@ def analyse(f) -> tuple[Catalogue, np.ndarray]:
     g = f[kind]
     r = Records.from_group(g)
     if "mapped" in g:                  # mapped against an atlas (drillsweep.mapper)
-        from .mapper import catalogue_entries, mapped_catalogue
+        from .mapper import catalogue_entries, mapped_catalogue, read_atlases
+        from .transients import communicating
 
-        mc = mapped_catalogue(f, r)
+        classes = communicating(f, [len(a) for a in read_atlases(f)])
+        mc = mapped_catalogue(f, r, classes)
         cat, frac = Catalogue(mc.labels, [e.representative for e in mc.entries]), mc.fraction
         found = catalogue_entries(mc.entries, mc.labels, ENTRY_SECTIONS)
         from .transients import analyse as transients_analyse

@@ -681,23 +681,25 @@ def number_along(latest: dict, local: list, distance, limit: float, n_known: int
     return assign
 
 
-def mapped_catalogue(f, r) -> Mapped:
+def mapped_catalogue(f, r, classes: list[list[int]] | None = None) -> Mapped:
     """Labels (per point), entries, fractions, per value the catalogue number of each of its
     atlas attractors, and the catalogue number of every escape member that found an attractor
     the atlas lacks, of a mapped basins or fractions file: per value its entries
     (:func:`_row_entries`), the atlas's communicating classes joined first (:func:`merged`;
     chaotic attractors whose escape members reach each other are one); along a parameter, matched to the latest
     occurrence of every attractor numbered so far by :func:`entry_distance`, closest first,
-    each at most once, within :data:`MATCH_CELLS`."""
-    from .transients import communicating
-
+    each at most once, within :data:`MATCH_CELLS`. ``classes``: per value, each atlas
+    attractor's communicating class (drillsweep.transients.communicating; default: each its
+    own)."""
     kind = str(f.attrs["sweep"])
     g = f[kind]
     mapped = g["mapped"][()].reshape(-1)
     atlases = read_atlases(f)
     hits = int(json_settings(f)["hits"])
-    alias = [coincident(atlas, al, f["atlas"]["widths"][i], hits) for i, (atlas, al)
-             in enumerate(zip(atlases, communicating(f, [len(a) for a in atlases])))]
+    if classes is None:
+        classes = [list(range(len(a))) for a in atlases]
+    alias = [coincident(atlas, al, f["atlas"]["widths"][i], hits)
+             for i, (atlas, al) in enumerate(zip(atlases, classes))]
     atlases, index = merged(atlases, alias)
     new_escapes = _new_escapes(f)
     member_entries: dict[tuple[int, int], int] = {}
