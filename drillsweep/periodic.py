@@ -224,13 +224,18 @@ def _failure(reason: str, crossings: int, u: np.ndarray, residual: float, iterat
 
 
 def _orbit(rm: ReturnMap, u: np.ndarray, crossings: int, residual: float, iterations: int,
-           tol: float, seed: np.ndarray, wall: float, rhs: int, prob: Problem) -> PeriodicOrbit:
-    """The converged orbit with its multipliers and its observables over one period."""
+           tol: float, seed: np.ndarray, wall: float, rhs: int, prob: Problem,
+           multipliers: np.ndarray | None = None) -> PeriodicOrbit:
+    """The converged orbit with its multipliers and its observables over one period.
+    ``multipliers``: given by the caller (drillsweep.multishoot, from its segment factors, with
+    ``rm`` a P^p evaluation without Jacobian), else those of ``rm`` (:func:`_multipliers`)."""
     o = rm.obs
     window = o[K.O_WINDOW]
+    if multipliers is None:
+        multipliers = _multipliers(prob, rm, u, crossings)
     return PeriodicOrbit(
         converged=True, crossings=crossings, period=rm.time, section_point=u.copy(),
-        multipliers=_multipliers(prob, rm, u, crossings), residual=residual, iterations=iterations,
+        multipliers=multipliers, residual=residual, iterations=iterations,
         reason="", tolerance=tol, x_max=float(o[K.O_X_MAX]), x_min=float(o[K.O_X_MIN]),
         phidot_max=float(o[K.O_PD_MAX]), phidot_min=float(o[K.O_PD_MIN]),
         twist_mean=float(o[K.O_TW_INT] / window),
