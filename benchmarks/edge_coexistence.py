@@ -38,8 +38,10 @@ def main(argv=None) -> int:
     ap.add_argument("--ldp", type=float, nargs="+", default=[480.0])
     ap.add_argument("--wob", default="5000lbf")
     ap.add_argument("--rounds", type=int, default=20)
-    ap.add_argument("--dt", type=float, default=8.0, help="[s] advance between bisections")
-    ap.add_argument("--tol", type=float, default=1e-6, help="bisection width (scaled)")
+    ap.add_argument("--dt", type=float, default=10.0,
+                    help="[s] advance between bisections, also the labelling runs' piece")
+    ap.add_argument("--tol", type=float, default=1e-5, help="bisection width (scaled)")
+    ap.add_argument("--rtol", type=float, default=1e-10, help="every run's rtol (atol rtol/100)")
     ap.add_argument("--p-max", type=int, default=24)
     ap.add_argument("--seeds", type=int, default=6, help="closest returns shot per lag")
     args = ap.parse_args(argv)
@@ -47,13 +49,14 @@ def main(argv=None) -> int:
     rows = []
     for l_dp in args.ldp:
         params, settings = resolve("length-sweep", None, l_dp=l_dp, F_b=parse_force(args.wob))
+        settings = settings.replace(rtol=args.rtol, atol=args.rtol / 100.0)
         prob = Problem(params, settings)
         a_orbit = _shoot(prob, seed, 1)
         if not a_orbit.converged:
             print(f"{l_dp:g} m: the smooth orbit did not converge: {a_orbit.reason}")
             continue
         seed = a_orbit.section_point
-        co = E.Coexistence(params, settings, orbit_points(prob, a_orbit))
+        co = E.Coexistence(params, settings, orbit_points(prob, a_orbit), piece=args.dt)
         start = time.perf_counter()
 
         def progress(k, tr):

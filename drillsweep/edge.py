@@ -191,12 +191,21 @@ class Coexistence:
     stick (B sticks in every piece; a transient on its way to A may stick once, and a single
     sticking piece would make the label depend on where the pieces' grid falls). Not x alone: at
     480 m starts on the segment from A to the zero start also spend 300-500 s bouncing at x > 3
-    mm without sticking and then reach A (a transient, .scratch diagnostics in notes_edge.md);
+    mm without sticking and then reach A (a transient; measured, notes_edge.md);
     and not before t_b: a transient that sticks once on its way to A must not count as B, or the
     label would change along a trajectory and edge tracking (which needs labels kept along
     trajectories) would follow nothing. A start neither decides by t_max is labelled by its last
     piece (B if it sticks). Distances between states are that scaled norm with psi = n_b phi
     mod 2 pi added (in rad).
+
+    Track with dt = ``piece``: then :meth:`advance` is the label's first piece, the same run
+    bit for bit, and the label of the advanced state is computed on the tail of the very
+    trajectory that labelled the start, so it is kept exactly. With any other dt the advanced
+    state is a restart, off by the integration error, and at 480 m that does not stay small:
+    starts near the edge linger 300-650 s on a bouncing chaotic transient (exponent about +0.5
+    1/s) before they choose, and the restart's error of 1e-12 is amplified there to O(1), so the
+    label of the restarted state is noise (measured: the advanced ends' labels changed with dt =
+    0.5, 1, 2, 4, 8 s; notes_edge.md).
     """
 
     def __init__(self, params: Params, settings: Settings, orbit_points: np.ndarray,
