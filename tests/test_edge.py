@@ -2,7 +2,8 @@
 
 x' = x - x^3, y' = -y has attractors (±1, 0) and between their basins the line x = 0, on which
 the saddle (0, 0) attracts: the edge state, with unstable exponent +1 and stable exponent -1.
-The flow is solved exactly, so the only error is the bisection's.
+The flow is solved exactly, so the only error is the bisection's. And the model's labels at
+480 m (length-sweep, 5000 lbf): the smooth orbit and the zero start reach different attractors.
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ import pytest
 
 from drillsweep import edge as E
 from drillsweep.errors import InputError
+
+#: The smooth orbit at 500 m (`simulate --scenario length-sweep --wob 5000 --set l_dp=500 --shoot`).
+SEED_500M = (0.0008876129798780993, 0.012946809666441527, 0.010462981482384524, 3.0899944503171777)
 
 
 def _advance(z, dt):
@@ -62,3 +66,21 @@ def test_return_distances_find_the_period():
     u = np.stack([np.cos(2 * math.pi * t / 3), np.sin(2 * math.pi * t / 3), 0 * t, 0 * t], axis=1)
     d = E.return_distances(np.column_stack([t, u]), np.ones(4), 6)
     assert d[2] < 1e-12 and d[5] < 1e-12 and np.all(d[[0, 1, 3, 4]] > 1.0)
+
+
+def test_the_model_labels_the_restarted_fig9_attractors_apart():
+    """At 480 m (5000 lbf) the smooth orbit is A and the zero start reaches the stick-slip B."""
+    from drillsweep.periodic import Problem, _shoot, orbit_points
+    from drillsweep.simulate import resolve
+    from drillsweep.units import parse_force
+
+    params, settings = resolve("length-sweep", None, l_dp=480.0, F_b=parse_force("5000lbf"))
+    prob = Problem(params, settings)
+    orbit = _shoot(prob, np.array(SEED_500M), 1)
+    assert orbit.converged and orbit.stable and not orbit.stick_slip
+    co = E.Coexistence(params, settings, orbit_points(prob, orbit))
+    assert co.label(E.state_from_section(orbit.section_point)) == 0
+    assert co.label(np.zeros(5)) == 1
+    # the advance is the label's first piece: the same run, so the same state
+    z1, _ = co.advance(np.zeros(5), co.piece)
+    assert np.array_equal(z1, E._state(co.run(np.zeros(5), co.piece)))
