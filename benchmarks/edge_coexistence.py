@@ -117,6 +117,7 @@ def report(l_dp, prob, a_orbit, co, tr, wall, args) -> dict:
     print("\n| p | seed t [s] | single: converged, it, |mu|max, residual | multiple: converged, "
           "it, |mu|max, residual | orbit x [mm], sticks, bounces |\n|---|---|---|---|---|")
     u = later[:, 1:] / prob.scales[None, :]
+    found = []
     for p in order:
         d = np.linalg.norm(u[p:] - u[:-p], axis=1)
         for i in np.argsort(d)[:args.seeds]:
@@ -130,7 +131,37 @@ def report(l_dp, prob, a_orbit, co, tr, wall, args) -> dict:
             if o.converged and co.distance_to_a(o.section_point) < 1e-3:
                 what += " (A itself)"
             print(f"| {p} | {later[i, 0]:.1f} | {_cell(s)} | {_cell(m)} | {what} |", flush=True)
+            if o.converged and co.distance_to_a(o.section_point) >= 1e-3 and not any(
+                    prob.scaled_norm(o.section_point - f.section_point) < 1e-4 for f in found):
+                found.append(o)
+    for o in found:
+        on_boundary(prob, co, o)
     return {"l_dp": l_dp}
+
+
+def on_boundary(prob, co, orbit, delta: float = 1e-3) -> None:
+    """Print a saddle orbit found on the edge trajectory, and whether it lies on the boundary of
+    the basins: the starts delta (scaled) either side of it along the eigenvector of its
+    largest multiplier (of DP^p, the explicit product of its p one-passage factors) are
+    labelled; different labels put it on the boundary between A and B."""
+    from drillsweep.floquet import segment_factors
+    u = orbit.section_point
+    f = segment_factors(prob, u, orbit.crossings)
+    m = np.eye(4)
+    for fk in f:
+        m = fk @ m
+    mu, vec = np.linalg.eig(m)
+    k = int(np.argmax(np.abs(mu)))
+    v = np.real(vec[:, k]) * prob.scales
+    v *= delta / prob.scaled_norm(v)
+    labels = [co.label(E.state_from_section(u + sgn * v)) for sgn in (1.0, -1.0)]
+    print(f"\nsaddle orbit: p{orbit.crossings}, period {orbit.period:.6g} s, section point "
+          f"{np.array2string(u, precision=10)}, multipliers "
+          f"{np.array2string(orbit.multipliers, precision=6)}; x [{1e3 * orbit.x_min:.3f}, "
+          f"{1e3 * orbit.x_max:.3f}] mm, sticks {orbit.stick_slip}, bounces {orbit.bit_bounce}; "
+          f"starts {delta:g} either side along the unstable eigenvector reach "
+          f"{'A' if labels[0] == 0 else 'B'} and {'A' if labels[1] == 0 else 'B'}"
+          f"{' (on the basin boundary)' if labels[0] != labels[1] else ''}", flush=True)
 
 
 def _cell(o) -> str:
