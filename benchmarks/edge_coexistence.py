@@ -136,7 +136,29 @@ def report(l_dp, prob, a_orbit, co, tr, wall, args) -> dict:
                 found.append(o)
     for o in found:
         on_boundary(prob, co, o)
+    if rd[order[0] - 1] < 1e-4 and not found:
+        near_orbit(prob, later, int(order[0]))
     return {"l_dp": l_dp}
+
+
+def near_orbit(prob, later, p: int) -> None:
+    """Where the edge trajectory repeats after p passages to better than 1e-4 but shooting does
+    not converge by its rules: the estimate at its last closest return, with its residual, the
+    Newton correction there and the multipliers of DP^p (periodic QR of its p factors)."""
+    from drillsweep.floquet import product_eigenvalues, segment_factors
+    from drillsweep.periodic import _newton_step
+    u = later[:, 1:] / prob.scales[None, :]
+    d = np.linalg.norm(u[p:] - u[:-p], axis=1)
+    i = int(np.flatnonzero(d <= 2.0 * d.min())[-1])
+    x = later[i, 1:]
+    rm = prob.evaluate(x, p)
+    step = _newton_step(prob, rm, x)
+    mu = product_eigenvalues(segment_factors(prob, x, p))
+    print(f"\nnear-periodic edge state, p{p}, at t = {later[i, 0]:.1f} s: return distance "
+          f"{d[i]:.2g}, |P^p(u) - u| {prob.scaled_norm(rm.point - x):.2g}, Newton correction "
+          f"{prob.scaled_norm(step) if step is not None else float('nan'):.2g} (scaled), period "
+          f"{rm.time:.7g} s, multipliers {np.array2string(mu, precision=5)}, section point "
+          f"{np.array2string(x, precision=8)}", flush=True)
 
 
 def on_boundary(prob, co, orbit, delta: float = 1e-3) -> None:
