@@ -17,8 +17,8 @@ mod p). It is solved as one dense 4p x 4p system in the scaled variables of
 block system never forms the product M_{p-1} ... M_0, which is the point; for the periods used
 here (p <= 16, 64 unknowns) the dense solve costs nothing beside one return.
 
-Damping, convergence and failure follow :func:`periodic._shoot` with the residual norm taken over
-all p blocks (scaled): a step is halved until the scaled residual decreases; converged when that
+Damping, convergence and failure are :func:`periodic._shoot`'s (one damped Newton,
+:func:`periodic.damped_newton`) with the residual norm taken over all p blocks (scaled): a step is halved until the scaled residual decreases; converged when that
 residual is below rtol and the scaled Newton correction below :func:`periodic.tolerance`, or,
 where the damped Newton stalls, when both are within that tolerance (the return map's noise).
 For p = 1 it is single shooting.
@@ -35,7 +35,6 @@ repelling slow manifold would need them) are not built.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -44,8 +43,8 @@ from . import kernel as K
 from .errors import InputError
 from .floquet import product_eigenvalues
 from .params import Params
-from .periodic import (MAX_HALVINGS, MAX_ITERATIONS, PeriodicOrbit, Problem, ReturnMap,
-                       _failure, _map_failure, _orbit)
+from .periodic import (MAX_ITERATIONS, PeriodicOrbit, Problem, ReturnMap, _failure,
+                       _map_failure, _orbit, damped_newton, newton_failure)
 from .settings import Settings
 
 
@@ -91,14 +90,15 @@ def nodes_from_point(prob: Problem, u, p: int) -> np.ndarray:
 
 
 class _Chain:
-    """The p one-passage returns at nodes U: the residuals, their scaled norm and the factors."""
+    """The p one-passage returns at nodes U (with their Jacobians, or without): the residuals,
+    their scaled norm and the factors."""
 
-    def __init__(self, prob: Problem, u: np.ndarray):
+    def __init__(self, prob: Problem, u: np.ndarray, jacobian: bool = True):
         self.u = u
         self.returns: list[ReturnMap] = []
         self.rhs = 0
         for k in range(u.shape[0]):
-            rm = prob.evaluate(u[k], 1)
+            rm = prob.evaluate(u[k], 1, jacobian=jacobian)
             self.rhs += int(rm.obs[K.O_N_RHS])
             self.returns.append(rm)
             if not rm.ok:
@@ -122,6 +122,33 @@ class _Chain:
 
     def factors(self) -> np.ndarray:
         return np.array([rm.jacobian for rm in self.returns])
+
+
+class _Multiple:
+    """The p passage residuals for :func:`drillsweep.periodic.damped_newton`."""
+
+    def __init__(self, prob: Problem):
+        self.prob = prob
+
+    def evaluate(self, u: np.ndarray, jacobian: bool) -> _Chain:
+        return _Chain(self.prob, u, jacobian)
+
+    @staticmethod
+    def rhs(chain: _Chain) -> int:
+        return chain.rhs
+
+    def residual(self, chain: _Chain, u: np.ndarray) -> float:
+        return _scaled_norm(self.prob, chain.residual())
+
+    def step(self, chain: _Chain, u: np.ndarray) -> np.ndarray | None:
+        return _newton_step(self.prob, chain)
+
+    def norm(self, d: np.ndarray) -> float:
+        return _scaled_norm(self.prob, d)
+
+    @staticmethod
+    def valid(u: np.ndarray) -> bool:
+        return bool(np.all(u[:, 3] > 0.0))
 
 
 def _scaled_norm(prob: Problem, v: np.ndarray) -> float:
@@ -163,45 +190,14 @@ def _multishoot(prob: Problem, seed: np.ndarray, max_iterations: int = MAX_ITERA
     start = time.perf_counter()
     tol = prob.tolerance
     p = seed.shape[0]
-    u = seed.copy()
-    chain = _Chain(prob, u)
-    rhs = chain.rhs
-
-    def fail(why: str, r: float, it: int) -> PeriodicOrbit:
-        return _failure(why, p, u[0], r, it, tol, seed[0], time.perf_counter() - start, rhs)
-
-    if not chain.ok:
-        return fail(_map_failure(chain.failed, 1), math.nan, 0)
-    r = _scaled_norm(prob, chain.residual())
-    for it in range(max_iterations + 1):
-        d = _newton_step(prob, chain)
-        if d is None:
-            return fail("DP - I is singular: a multiplier at +1 (a fold)", r, it)
-        if r < prob.settings.rtol and _scaled_norm(prob, d) < tol:
-            return _converged(prob, chain, r, it, seed, start, rhs)
-        if it == max_iterations:
-            break
-        lam = 1.0
-        for _ in range(MAX_HALVINGS + 1):
-            trial = u + lam * d
-            if np.all(trial[:, 3] > 0.0):
-                chain_t = _Chain(prob, trial)
-                rhs += chain_t.rhs
-                if chain_t.ok:
-                    r_t = _scaled_norm(prob, chain_t.residual())
-                    if r_t < r:
-                        break
-            lam *= 0.5
-        else:
-            if r < tol and _scaled_norm(prob, d) < tol:    # stalled at the return map's noise
-                return _converged(prob, chain, r, it, seed, start, rhs)
-            why = ("orbit sticks: stiff" if chain.sticks else
-                   "damped Newton could not reduce the residual (a torus or chaos near the seed?)")
-            return fail(f"{why}; residual {r:.3g} after {it} iterations", r, it)
-        u, chain, r = trial, chain_t, r_t
-    why = "orbit sticks: stiff; " if chain.sticks else ""
-    return fail(f"{why}no convergence in {max_iterations} iterations (residual {r:.3g}, "
-                f"tolerance {tol:.3g})", r, max_iterations)
+    out = damped_newton(_Multiple(prob), seed.copy(), prob.settings.rtol, tol, max_iterations)
+    chain = out.state
+    if out.kind == "converged":
+        return _converged(prob, chain, out.residual, out.iterations, seed, start, out.rhs)
+    why = (_map_failure(chain.failed, 1) if out.kind == "no_map"
+           else newton_failure(out, chain.sticks, tol))
+    return _failure(why, p, out.x[0], out.residual, out.iterations, tol, seed[0],
+                    time.perf_counter() - start, out.rhs)
 
 
 def _converged(prob: Problem, chain: _Chain, r: float, it: int, seed: np.ndarray, start: float,

@@ -306,58 +306,121 @@ def shoot(params: Params, settings: Settings, seed_u, crossings: int) -> Periodi
     return _shoot(Problem(params, settings), seed, int(crossings))
 
 
-def _shoot(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
-    start = time.perf_counter()
-    tol = prob.tolerance
-    u = seed.copy()
-    rhs = 0
-    rm = prob.evaluate(u, p)
-    rhs += int(rm.obs[K.O_N_RHS])
-    if not rm.ok:
-        return _failure(_map_failure(rm, p), p, u, math.nan, 0, tol, seed,
-                        time.perf_counter() - start, rhs)
-    r = prob.scaled_norm(rm.point - u)
-    sticks = bool(rm.obs[K.O_STICK_FLAG])
-    for it in range(MAX_ITERATIONS + 1):
-        d = _newton_step(prob, rm, u)
+@dataclass
+class NewtonOutcome:
+    """How :func:`damped_newton` ended: ``kind`` one of "converged" (including a stall within
+    the tolerance: the return map's noise), "singular" (no Newton step), "stalled", "iterations"
+    (the limit), "no_map" (the seed's return failed); the last iterate ``x``, its evaluation
+    ``state``, scaled residual, iterations and right-hand sides used."""
+
+    kind: str
+    x: np.ndarray
+    state: object
+    residual: float
+    iterations: int
+    rhs: int
+
+
+def damped_newton(system, x0: np.ndarray, rtol: float, tol: float,
+                  max_iterations: int = MAX_ITERATIONS) -> NewtonOutcome:
+    """The damped Newton of single and multiple shooting (:func:`_shoot`,
+    drillsweep.multishoot): from ``x0``, steps halved until the scaled residual decreases;
+    converged when it is below ``rtol`` and the scaled correction below ``tol``, or, where no
+    halving reduces it, when both are within ``tol``. ``system`` gives ``evaluate(x, jacobian)``
+    (a state with ``ok``), ``rhs(state)``, ``residual(state, x)`` (scaled norm), ``step(state,
+    x)`` (the correction, None when singular), ``norm(d)`` (scaled) and ``valid(x)`` (a
+    lobe passage: phi_dot > 0). The full step is evaluated with the Jacobian (near the orbit
+    it is taken), the halved ones without: the point is the same bit for bit with and without
+    it, which only the taken step needs (measured on the decided map: 3 in 4 trials are
+    halvings of failing Newtons, and DP doubles a return's cost)."""
+    state = system.evaluate(x0, True)
+    rhs = system.rhs(state)
+    if not state.ok:
+        return NewtonOutcome("no_map", x0, state, math.nan, 0, rhs)
+    x, r = x0, system.residual(state, x0)
+    for it in range(max_iterations + 1):
+        d = system.step(state, x)
         if d is None:
-            return _failure("DP - I is singular: a multiplier at +1 (a fold)", p, u, r, it, tol,
-                            seed, time.perf_counter() - start, rhs)
-        if r < prob.settings.rtol and prob.scaled_norm(d) < tol:
-            return _orbit(rm, u, p, r, it, tol, seed, time.perf_counter() - start, rhs, prob)
-        if it == MAX_ITERATIONS:
+            return NewtonOutcome("singular", x, state, r, it, rhs)
+        if r < rtol and system.norm(d) < tol:
+            return NewtonOutcome("converged", x, state, r, it, rhs)
+        if it == max_iterations:
             break
         lam = 1.0
         for k in range(MAX_HALVINGS + 1):
-            trial = u + lam * d
-            # the full step with DP (near the orbit it is taken), the halved ones without: the
-            # point is the same bit for bit with and without the tangent, which only the taken
-            # step needs (measured on the decided map: 3 in 4 trials are halvings of failing
-            # Newtons, and DP doubles a return's cost)
-            rm_t = prob.evaluate(trial, p, jacobian=k == 0) if trial[3] > 0.0 else None
-            if rm_t is not None:
-                rhs += int(rm_t.obs[K.O_N_RHS])
-                if rm_t.ok:
-                    r_t = prob.scaled_norm(rm_t.point - trial)
+            trial = x + lam * d
+            trial_state = system.evaluate(trial, k == 0) if system.valid(trial) else None
+            if trial_state is not None:
+                rhs += system.rhs(trial_state)
+                if trial_state.ok:
+                    r_t = system.residual(trial_state, trial)
                     if r_t < r:
                         if k > 0:
-                            rm_t = prob.evaluate(trial, p)
-                            rhs += int(rm_t.obs[K.O_N_RHS])
+                            trial_state = system.evaluate(trial, True)
+                            rhs += system.rhs(trial_state)
                         break
             lam *= 0.5
         else:
-            if r < tol and prob.scaled_norm(d) < tol:     # stalled at the return map's noise
-                return _orbit(rm, u, p, r, it, tol, seed, time.perf_counter() - start, rhs, prob)
-            why = ("orbit sticks: stiff" if sticks else
-                   "damped Newton could not reduce the residual (a torus or chaos near the seed?)")
-            return _failure(f"{why}; residual {r:.3g} after {it} iterations", p, u, r, it, tol,
-                            seed, time.perf_counter() - start, rhs)
-        u, rm, r = trial, rm_t, r_t
-        sticks = bool(rm.obs[K.O_STICK_FLAG])      # the current iterate's orbit, not any before
+            kind = "converged" if r < tol and system.norm(d) < tol else "stalled"
+            return NewtonOutcome(kind, x, state, r, it, rhs)
+        x, state, r = trial, trial_state, r_t
+    return NewtonOutcome("iterations", x, state, r, max_iterations, rhs)
+
+
+def newton_failure(out: NewtonOutcome, sticks: bool, tol: float) -> str:
+    """Why a damped Newton found no orbit (``sticks``: its last iterate's orbit sticks)."""
+    if out.kind == "singular":
+        return "DP - I is singular: a multiplier at +1 (a fold)"
+    if out.kind == "stalled":
+        why = ("orbit sticks: stiff" if sticks else
+               "damped Newton could not reduce the residual (a torus or chaos near the seed?)")
+        return f"{why}; residual {out.residual:.3g} after {out.iterations} iterations"
     why = "orbit sticks: stiff; " if sticks else ""
-    return _failure(f"{why}no convergence in {MAX_ITERATIONS} iterations (residual {r:.3g}, "
-                    f"tolerance {tol:.3g})", p, u, r, MAX_ITERATIONS, tol, seed,
-                    time.perf_counter() - start, rhs)
+    return (f"{why}no convergence in {out.iterations} iterations (residual {out.residual:.3g}, "
+            f"tolerance {tol:.3g})")
+
+
+class _Single:
+    """P^p(u) - u for :func:`damped_newton`."""
+
+    def __init__(self, prob: Problem, p: int):
+        self.prob, self.p = prob, p
+
+    def evaluate(self, u: np.ndarray, jacobian: bool) -> ReturnMap:
+        return self.prob.evaluate(u, self.p, jacobian=jacobian)
+
+    @staticmethod
+    def rhs(rm: ReturnMap) -> int:
+        return int(rm.obs[K.O_N_RHS])
+
+    def residual(self, rm: ReturnMap, u: np.ndarray) -> float:
+        return self.prob.scaled_norm(rm.point - u)
+
+    def step(self, rm: ReturnMap, u: np.ndarray) -> np.ndarray | None:
+        return _newton_step(self.prob, rm, u)
+
+    def norm(self, d: np.ndarray) -> float:
+        return self.prob.scaled_norm(d)
+
+    @staticmethod
+    def valid(u: np.ndarray) -> bool:
+        return bool(u[3] > 0.0)
+
+
+def _shoot(prob: Problem, seed: np.ndarray, p: int) -> PeriodicOrbit:
+    start = time.perf_counter()
+    tol = prob.tolerance
+    out = damped_newton(_Single(prob, p), seed.copy(), prob.settings.rtol, tol)
+    wall = time.perf_counter() - start
+    if out.kind == "no_map":
+        return _failure(_map_failure(out.state, p), p, out.x, math.nan, 0, tol, seed, wall,
+                        out.rhs)
+    if out.kind == "converged":
+        return _orbit(out.state, out.x, p, out.residual, out.iterations, tol, seed, wall,
+                      out.rhs, prob)
+    sticks = bool(out.state.obs[K.O_STICK_FLAG])     # the last iterate's orbit, not any before
+    return _failure(newton_failure(out, sticks, tol), p, out.x, out.residual, out.iterations,
+                    tol, seed, wall, out.rhs)
 
 
 def shoot_from_result(result, p_max: int = P_MAX) -> PeriodicOrbit:
