@@ -191,7 +191,7 @@ class Coexistence:
     stick (B sticks in every piece; a transient on its way to A may stick once, and a single
     sticking piece would make the label depend on where the pieces' grid falls). Not x alone: at
     480 m starts on the segment from A to the zero start also spend 300-500 s bouncing at x > 3
-    mm without sticking and then reach A (a transient; measured, notes_edge.md);
+    mm without sticking and then reach A (a transient; measured, benchmarks/RESULTS.md "Multiple shooting and the edge state");
     and not before t_b: a transient that sticks once on its way to A must not count as B, or the
     label would change along a trajectory and edge tracking (which needs labels kept along
     trajectories) would follow nothing. A start neither decides by t_max is labelled by its last
@@ -205,7 +205,7 @@ class Coexistence:
     starts near the edge linger 300-650 s on a bouncing chaotic transient (exponent about +0.5
     1/s) before they choose, and the restart's error of 1e-12 is amplified there to O(1), so the
     label of the restarted state is noise (measured: the advanced ends' labels changed with dt =
-    0.5, 1, 2, 4, 8 s; notes_edge.md).
+    0.5, 1, 2, 4, 8 s; benchmarks/RESULTS.md).
     """
 
     def __init__(self, params: Params, settings: Settings, orbit_points: np.ndarray,

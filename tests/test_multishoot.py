@@ -6,7 +6,7 @@ sweep at 15000 lbf, omega_mr = 5.204 rad/s (docs/REPRODUCTION.md, |mu| = 2.2642)
 three times round (|mu| 5.13 and 11.6), is found by multiple shooting from seeds 3 % (scaled) off
 it, where single shooting on P^8 lands on the stable period-4 orbit beside it and on P^12 stalls
 (the seeds: the saddle's first point plus 0.03 x a standard normal draw x the scales,
-numpy default_rng(0); notes_edge.md).
+numpy default_rng(0); benchmarks/RESULTS.md, "Multiple shooting and the edge state").
 """
 
 from __future__ import annotations
