@@ -414,13 +414,43 @@ def alike(keys_a: np.ndarray, spread_a: float, keys_b: np.ndarray, spread_b: flo
     return share(keys_a, keys_b) >= MERGE_SHARE and _similar(spread_a, spread_b)
 
 
-def build_atlas(learned: list[tuple[int, dict]]) -> list[Attractor]:
-    """The attractors the learn records located, merged in learn order (module docstring)."""
+def settled_window(record: dict, spread_located: float, widths: np.ndarray, hits: int
+                   ) -> tuple[np.ndarray, float] | None:
+    """The cell keys and spread of a located attractor's window (its last lobe passages, run
+    on after the locate passages: over the attractor) when its locate passages were an
+    approach: the window is not chaotic and visits fewer than SPREAD_FRACTION as many cells per
+    stretch as they did; else None. (A slowly converging in-contact orbit's locate passages
+    span 16-77 cells, spread 2.6-5.2, at 72-80 RPM, 10000 lbf, 4000 m, while its window's last
+    passages lie within 4e-6 m of one another; a large stick-slipping attractor's window, spread
+    28 as its locate passages, is a sparse sample of its 300 cells and not used.)"""
+    from .classify import CLASSES
+
+    if int(record["attractor_class"]) == CLASSES.index("chaotic"):
+        return None
+    sec = np.asarray(record["section_points"], dtype=np.float64)
+    sec = sec[np.isfinite(sec[:, 0])]
+    if not len(sec):
+        return None
+    seq = cell_keys(sec[:, 1:], widths)
+    sp = spread(seq.tolist(), hits)
+    if _similar(sp, spread_located) or sp > spread_located:
+        return None
+    return np.unique(seq), sp
+
+
+def build_atlas(learned: list[tuple[int, dict]], widths: np.ndarray | None = None,
+                hits: int = HITS) -> list[Attractor]:
+    """The attractors the learn records located, merged in learn order (module docstring); with
+    the value's cell ``widths``, an attractor whose locate passages were an approach takes the
+    cells of its window (:func:`settled_window`): the cells a start must stay in to be on it."""
     atlas: list[Attractor] = []
     for k, rec in learned:
         if rec.get("mapped") != NEW or not len(rec["cells"]):
             continue
         keys = np.asarray(rec["cells"], dtype=np.int64)
+        settled = None if widths is None else settled_window(rec, rec["spread"], widths, hits)
+        if settled is not None:
+            keys, rec = settled[0], {**rec, "spread": settled[1]}
         same = [a for a in atlas if alike(a.keys, a.spread, keys, rec["spread"])]
         if same:
             same[0].keys = np.union1d(same[0].keys, keys)
@@ -454,7 +484,8 @@ def learn(spec, backend) -> tuple[list[list[Attractor]], float]:
                                   *spec.start_state(spec.group, k), runner)))
     with backend:
         records = dict(backend.map(wave))
-    atlases = [build_atlas([(k, records[(i, k)]) for (ii, k) in sorted(records) if ii == i])
+    atlases = [build_atlas([(k, records[(i, k)]) for (ii, k) in sorted(records) if ii == i],
+                           cell_widths(spec.row_params(i), spec.mapper.cell), spec.mapper.hits)
                for i in range(n_rows)]
     return atlases, float(sum(rec["t_simulated"] for _, rec in sorted(records.items())))
 
@@ -538,6 +569,15 @@ def _cloud_of_sections(sec: np.ndarray) -> np.ndarray:
     return s[:, [1, 2, 4]]
 
 
+def alike_spreads(a: float, b: float) -> bool:
+    """Whether two catalogue entries' spreads are alike: within SPREAD_FRACTION with one cell of
+    slack. A spread counts distinct cells, and a point-like state's is uncertain by a cell (a
+    cell boundary through it, a last turn of its approach): the small state at 48 and 50 RPM
+    (10000 lbf, 4000 m) has spreads 3 and 1; the in-contact orbit at 76 RPM (5) and the chaotic
+    state at 78 RPM (19) are not alike."""
+    return _similar(a + 1.0, b + 1.0)
+
+
 def _similar(a: float, b: float) -> bool:
     lo, hi = sorted((float(a), float(b)))
     return lo >= SPREAD_FRACTION * hi
@@ -545,26 +585,13 @@ def _similar(a: float, b: float) -> bool:
 
 def _atlas_entry(a: Attractor, widths: np.ndarray, hits: int) -> _Entry:
     """An atlas attractor's entry, matched by the cells of its locate passages and their
-    spread, or, for one that is not chaotic and whose window (run on after the locate
-    passages: over the attractor) visits fewer than SPREAD_FRACTION as many cells per stretch,
-    by the window's last lobe passages: its locate passages were an approach. (A slowly
-    converging in-contact orbit's locate passages span 16-77 cells, spread 2.6-5.2, at 72-80
-    RPM, 10000 lbf, 4000 m, while its window's last passages lie within 4e-6 m of one another;
-    a large stick-slipping attractor's window, spread 28 as its locate passages, is a sparse
-    sample of its 300 cells.)"""
-    from .classify import CLASSES
-
-    keys = _Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths), spread=a.spread)
-    if int(a.record["attractor_class"]) == CLASSES.index("chaotic"):
-        return keys
+    spread, or, where those were an approach (:func:`settled_window`; an atlas learnt before
+    the atlas took such windows' cells), by its window's last lobe passages."""
+    settled = settled_window(a.record, a.spread, widths, hits)
+    if settled is None:
+        return _Entry(a.record, a.learned_from, _cloud_of_keys(a.keys, widths), spread=a.spread)
     sec = np.asarray(a.record["section_points"], dtype=np.float64)
-    sec = sec[np.isfinite(sec[:, 0])]
-    if not len(sec):
-        return keys
-    sp = spread(cell_keys(sec[:, 1:], widths).tolist(), hits)
-    if _similar(sp, a.spread) or sp > a.spread:
-        return keys
-    return _Entry(a.record, a.learned_from, _cloud_of_sections(sec), spread=sp)
+    return _Entry(a.record, a.learned_from, _cloud_of_sections(sec), spread=settled[1])
 
 
 def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarray,
@@ -599,7 +626,7 @@ def _row_entries(r, atlas: list[Attractor], mapped: np.ndarray, points: np.ndarr
         # from its 32 passages, a sparse sample of the attractor, to the entry's cells)
         near = [(min(set_distance(cloud, entries[e].cloud, widths),
                      directed_distance(cloud, entries[e].cloud, widths)
-                     if _similar(sp, entries[e].spread) else math.inf), e)
+                     if alike_spreads(sp, entries[e].spread) else math.inf), e)
                 for e in [*range(len(atlas)), *(e for e, _, _ in new_entries)]]
         if near and min(near)[0] <= JOIN_CELLS:
             return min(near)[1]
@@ -650,7 +677,8 @@ def entry_distance(a: _Entry, b: _Entry, widths: np.ndarray) -> float:
     entries are at 0 from each other and infinitely far from the others."""
     if a.stuck or b.stuck:
         return 0.0 if a.stuck and b.stuck else math.inf
-    if math.isfinite(a.spread) and math.isfinite(b.spread) and not _similar(a.spread, b.spread):
+    if (math.isfinite(a.spread) and math.isfinite(b.spread)
+            and not alike_spreads(a.spread, b.spread)):
         return math.inf
     return set_distance(a.cloud, b.cloud, widths)
 

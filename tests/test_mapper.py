@@ -218,6 +218,28 @@ def test_atlas_attractors_whose_windows_coincide_are_joined():
     assert M.coincident(settled, [0, 1], widths, 10) == [0, 1]
 
 
+def test_an_attractor_located_on_its_approach_takes_its_windows_cells():
+    widths = np.array([1e-3, 1e-3, 1.0])
+    orbit = _orbit_attractor(1.5e-3).record           # its window: 32 passages in one cell
+    cell = M.cell_keys(orbit["section_points"][:1, 1:], widths)
+    approach = {"mapped": M.NEW, "cells": np.arange(100, 116, dtype=np.int64), "spread": 5.0,
+                **orbit}
+    # a slow approach located 16 cells (spread 5); the attractor is where its window settled
+    (a,) = M.build_atlas([(0, approach)], widths, hits=10)
+    assert a.keys.tolist() == cell.tolist() and a.spread == 1.0
+    # without the widths (or for a chaotic state, or a window as spread as its locate
+    # passages) the located cells stay
+    assert M.build_atlas([(0, approach)])[0].keys.size == 16
+    chaotic = {**approach, "attractor_class": 2}
+    assert M.build_atlas([(0, chaotic)], widths, hits=10)[0].keys.size == 16
+    assert M.settled_window(orbit, 1.5, widths, 10) is None
+
+
+def test_spreads_compare_with_a_cell_of_slack():
+    assert M.alike_spreads(1.0, 3.0) and M.alike_spreads(19.0, 28.0)
+    assert not M.alike_spreads(5.2, 19.4) and not M.alike_spreads(1.0, 20.0)
+
+
 def test_entries_with_unlike_spreads_are_not_the_same_attractor():
     widths = np.array([1.0, 1.0, 1.0])
     cloud = np.zeros((4, 3))
