@@ -44,7 +44,7 @@ from .errors import InputError
 from .floquet import product_eigenvalues
 from .params import Params
 from .periodic import (MAX_ITERATIONS, PeriodicOrbit, Problem, ReturnMap, _failure,
-                       _map_failure, _orbit, damped_newton, newton_failure)
+                       _map_failure, _orbit, damped_newton, newton_failure, newton_solve)
 from .settings import Settings
 
 
@@ -174,15 +174,8 @@ def _newton_step(prob: Problem, chain: _Chain) -> np.ndarray | None:
     """The correction D (float[p, 4], SI) of the block system J D = -R in scaled variables; None
     when J is singular (the product has a multiplier at +1: a fold)."""
     sc = prob.scales
-    a = newton_matrix(chain.factors(), sc)
-    b = -(chain.residual() / sc[None, :]).ravel()
-    try:
-        d = np.linalg.solve(a, b)
-    except np.linalg.LinAlgError:
-        return None
-    if not np.all(np.isfinite(d)) or np.linalg.cond(a) > 1e14:
-        return None
-    return d.reshape(-1, 4) * sc[None, :]
+    d = newton_solve(newton_matrix(chain.factors(), sc), -(chain.residual() / sc[None, :]).ravel())
+    return None if d is None else d.reshape(-1, 4) * sc[None, :]
 
 
 def _multishoot(prob: Problem, seed: np.ndarray, max_iterations: int = MAX_ITERATIONS

@@ -272,15 +272,20 @@ def _newton_step(prob: Problem, rm: ReturnMap, u: np.ndarray) -> np.ndarray | No
     """The Newton correction delta of (DP - I) delta = -(P(u) - u), solved in scaled variables;
     None when DP - I is singular (a multiplier at +1)."""
     sc = prob.scales
-    a = (rm.jacobian - np.eye(4)) * sc[None, :] / sc[:, None]
-    b = -(rm.point - u) / sc
+    d = newton_solve((rm.jacobian - np.eye(4)) * sc[None, :] / sc[:, None], -(rm.point - u) / sc)
+    return None if d is None else d * sc
+
+
+def newton_solve(a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+    """The solution of a d = b (a Newton system in scaled variables), or None where a is
+    singular or too ill-conditioned (condition number above 1e14) to trust d."""
     try:
         d = np.linalg.solve(a, b)
     except np.linalg.LinAlgError:
         return None
     if not np.all(np.isfinite(d)) or np.linalg.cond(a) > 1e14:
         return None
-    return d * sc
+    return d
 
 
 def shoot(params: Params, settings: Settings, seed_u, crossings: int) -> PeriodicOrbit:
