@@ -239,8 +239,9 @@ def analyse(f, numbers: list[dict], fraction: np.ndarray, member_entries: dict |
     fractions (per value; the basins' single row), written into the ``transients`` group.
     ``numbers``: per value, atlas attractor -> catalogue number; ``member_entries``: (row,
     member) -> catalogue number of a member that found an attractor the atlas lacks; ``alias``:
-    the communicating classes (:func:`communicating`; all from mapper.mapped_catalogue). None
-    when the file has no members, or not all done (a shard)."""
+    per value, each atlas attractor's class of one attractor found twice (the communicating
+    classes of :func:`communicating` joined with mapper.coincident; all from
+    mapper.mapped_catalogue). None when the file has no members, or not all done (a shard)."""
     from .store.transients import done_mask, write_statistics
 
     if GROUP not in f or not done_mask(f).all():
