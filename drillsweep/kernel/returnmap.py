@@ -89,14 +89,23 @@ def step_to_level(rosenbrock, stiff, t, s0, d0, hc, target, j10, j11, j12, j13, 
                                  j13, j30, j32, j33, ft3, p, lu, piv, w)
     if not ok:
         return hc, calls, False
+    ok, c = _landing(rosenbrock, stiff, t, s0, d0, hc, j10, j11, j12, j13, j30, j32, j33, ft3, p,
+                     lu, piv, w, s1)
+    d1[0], d1[1], d1[2], d1[3] = rhs(t + hc, s1[0], s1[1], s1[2], s1[3], p)
+    return hc, calls + c + 1, ok
+
+
+@njit(cache=True, error_model="numpy")
+def _landing(rosenbrock, stiff, t, s0, d0, hc, j10, j11, j12, j13, j30, j32, j33, ft3, p, lu,
+             piv, w, s1):
+    """The step of length hc from (t, s0) with the current stepper (the landing of
+    :func:`step_to_level` and :func:`step_to_band`), its end state into s1. Returns (ok, rhs
+    calls; 0 when the step failed)."""
     ok, n0, n1, n2, n3, _, _, _, _, c = attempt(
         rosenbrock, stiff, t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], hc,
         j10, j11, j12, j13, j30, j32, j33, ft3, p, lu, piv, w)
-    if not ok:
-        c = 0
     s1[0], s1[1], s1[2], s1[3] = n0, n1, n2, n3
-    d1[0], d1[1], d1[2], d1[3] = rhs(t + hc, n0, n1, n2, n3, p)
-    return hc, calls + c + 1, ok
+    return ok, (c if ok else 0)
 
 
 @njit(cache=True, error_model="numpy")
@@ -113,15 +122,13 @@ def step_to_band(rosenbrock, stiff, t, s0, d0, hc, j10, j11, j12, j13, j30, j32,
                                  j13, j30, j32, j33, ft3, p, lu, piv, w)
     if not ok:
         return hc, calls, False
-    ok, n0, n1, n2, n3, _, _, _, _, c = attempt(
-        rosenbrock, stiff, t, s0[0], s0[1], s0[2], s0[3], d0[0], d0[1], d0[2], d0[3], hc,
-        j10, j11, j12, j13, j30, j32, j33, ft3, p, lu, piv, w)
+    ok, c = _landing(rosenbrock, stiff, t, s0, d0, hc, j10, j11, j12, j13, j30, j32, j33, ft3, p,
+                     lu, piv, w, s1)
     if not ok:
         return hc, calls, False
-    if (n0 - s_0 * math.sin(n_b * n2) + eta > 0.0) == (g0 > 0.0):   # not across: no landing
+    if (s1[0] - s_0 * math.sin(n_b * s1[2]) + eta > 0.0) == (g0 > 0.0):   # not across: no landing
         return hc, calls + c, False
-    s1[0], s1[1], s1[2], s1[3] = n0, n1, n2, n3
-    d1[0], d1[1], d1[2], d1[3] = rhs(t + hc, n0, n1, n2, n3, p)
+    d1[0], d1[1], d1[2], d1[3] = rhs(t + hc, s1[0], s1[1], s1[2], s1[3], p)
     return hc, calls + c + 1, True
 
 
