@@ -92,12 +92,19 @@ def cmd_seed(args) -> int:
     return 0
 
 
-def cmd_hop(args) -> int:
-    """One step of the sweep from point INDEX's final state to each OMEGA (each from that state)."""
+def handed_on(args):
+    """(line, index, state, table angle): sweep point INDEX of the group and the state it hands
+    on to the next speed."""
     line = read_sweep(args.sweep).lines[args.group]
     i = args.index
     y, phi0 = handover(np.asarray(line.var("final_state")[i], dtype=float),
                        float(line.var("phi_mr_end")[i]))
+    return line, i, y, phi0
+
+
+def cmd_hop(args) -> int:
+    """One step of the sweep from point INDEX's final state to each OMEGA (each from that state)."""
+    line, i, y, phi0 = handed_on(args)
     for omega in args.omega:
         params, settings = line_params(line, omega, t_end=args.t_end,
                                        transient=args.t_end - 100.0)
@@ -109,10 +116,7 @@ def cmd_hop(args) -> int:
 
 def cmd_follow(args) -> int:
     """A finer followed sweep from sweep point INDEX's final state (as the sweep hands it on)."""
-    line = read_sweep(args.sweep).lines[args.group]
-    i = args.index
-    y, phi0 = handover(np.asarray(line.var("final_state")[i], dtype=float),
-                       float(line.var("phi_mr_end")[i]))
+    line, i, y, phi0 = handed_on(args)
     n = int(round((args.stop - args.start) / args.step)) + 1
     print(f"followed from point {i} (omega {line.coord[i]:.6f}) over {n} speeds "
           f"{args.start:g}..{args.stop:g} rad/s")
