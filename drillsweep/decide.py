@@ -257,16 +257,21 @@ def _stable_orbit(prob: Problem, seed: np.ndarray, candidates: list[int]
     for p in candidates:
         orbit, noise = _converge(prob, seed, int(p))
         if orbit.converged:
-            orbit = minimal_period(prob, orbit, shoot=lambda pr, s, q: _converge(pr, s, q)[0])
-            if orbit.crossings != p:
-                noise = map_noise(prob, np.asarray(orbit.section_point), orbit.crossings)
-            return (orbit, noise) if orbit.stable else None
+            least = minimal_period(prob, orbit, shoot=lambda pr, s, q: _converge(pr, s, q)[0])
+            if not least.stable:
+                return None
+            if least.crossings != p or (noise == 0.0 and least.stick_slip):
+                # measured once, for the orbit kept (through stick phases, where the map is
+                # not smooth to rtol even when Newton converged)
+                noise = map_noise(prob, np.asarray(least.section_point), least.crossings)
+            return least, noise
     return None
 
 
 def _converge(prob: Problem, seed: np.ndarray, p: int) -> tuple[PeriodicOrbit, float]:
-    """Newton on P^p from ``seed``, and the return map's noise at the orbit (0 for an orbit that
-    converged to the shooting tolerance off the stick band). A Newton that stalled is the orbit
+    """Newton on P^p from ``seed``, and the return map's noise at the orbit where it decided
+    the outcome (0 for an orbit that converged to the shooting tolerance: :func:`_stable_orbit`
+    measures it for a stable one through stick phases). A Newton that stalled is the orbit
     here when the map's noise there, and its residual, are below :data:`ORBIT_NOISE`: the class
     needs the orbit to well inside DISTANCE_NEAR, not to rtol. Where the return map is not
     smooth to rtol -- across the printed transition's torque jump (g = -eta) and through stick
@@ -277,8 +282,7 @@ def _converge(prob: Problem, seed: np.ndarray, p: int) -> tuple[PeriodicOrbit, f
     orbit = _shoot(prob, seed, p)
     u = np.asarray(orbit.section_point, dtype=np.float64)
     if orbit.converged:
-        sticks = orbit.stick_slip
-        return orbit, (map_noise(prob, u, p) if sticks else 0.0)
+        return orbit, 0.0
     if not orbit.residual <= ORBIT_NOISE:
         return orbit, math.inf
     noise = map_noise(prob, u, p)

@@ -713,8 +713,8 @@ def mapped_catalogue(f, r, classes: list[list[int]] | None = None) -> Mapped:
     """Labels (per point), entries, fractions, per value the catalogue number of each of its
     atlas attractors, and the catalogue number of every escape member that found an attractor
     the atlas lacks, of a mapped basins or fractions file: per value its entries
-    (:func:`_row_entries`), the atlas's communicating classes joined first (:func:`merged`;
-    chaotic attractors whose escape members reach each other are one); along a parameter, matched to the latest
+    (:func:`_row_entries`), one attractor found twice joined first (:func:`merged` of the
+    communicating ``classes`` and :func:`coincident`); along a parameter, matched to the latest
     occurrence of every attractor numbered so far by :func:`entry_distance`, closest first,
     each at most once, within :data:`MATCH_CELLS`. ``classes``: per value, each atlas
     attractor's communicating class (drillsweep.transients.communicating; default: each its
@@ -792,8 +792,9 @@ def coincident(atlas: list[Attractor], alias: list[int], widths: np.ndarray, hit
 
 def merged(atlases: list[list[Attractor]], alias: list[list[int]]
            ) -> tuple[list[list[Attractor]], list[list[int]]]:
-    """Each value's atlas with every communicating class (``alias``: attractor ->
-    representative, drillsweep.transients.communicating) joined into its representative: the
+    """Each value's atlas with every class of one attractor found twice (``alias``: attractor
+    -> representative, from drillsweep.transients.communicating and :func:`coincident`) joined
+    into its representative: the
     union of their cells, the representative's record and spread; and per value each old
     attractor's index in the new atlas."""
     out, index = [], []

@@ -226,6 +226,6 @@ def test_a_stick_slip_orbit_is_decided_at_its_return_maps_noise():
     # the map's noise at the orbit is what let it converge: well above the shooting tolerance
     prob = Problem(*resolve("frequency-sweep", Settings(rtol=1e-9, atol=1e-11, classify=True),
                             **point))
-    orbit, noise = decide._converge(prob, np.asarray(res.sections[-1][1:]), 2)
+    orbit, noise = decide._stable_orbit(prob, np.asarray(res.sections[-1][1:]), [2])
     assert orbit.converged and orbit.stable
     assert prob.tolerance < noise <= decide.ORBIT_NOISE
