@@ -6,7 +6,7 @@ so ``--help`` is instant.
 
 The commands come in families, one module each, all built on :mod:`drillsweep.options`:
 ``cli_simulate`` (params, simulate), ``cli_sweep`` (length, frequency, attractors, merge, info),
-``cli_map`` (map, basins, fractions), ``cli_escape`` (escape), ``cli_periodic`` (continue, boundary; simulate's --shoot),
+``cli_map`` (map, basins, fractions), ``cli_escape`` (escape), ``cli_edge`` (edge), ``cli_periodic`` (continue, boundary; simulate's --shoot),
 ``cli_run`` (run: TOML specs of any of them) and ``cli_plot`` (plot). This module only assembles them.
 """
 
@@ -36,7 +36,7 @@ class _Version(argparse.Action):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import cli_escape, cli_map, cli_periodic, cli_plot, cli_run, cli_simulate, cli_sweep
+    from . import cli_edge, cli_escape, cli_map, cli_periodic, cli_plot, cli_run, cli_simulate, cli_sweep
 
     parser = Parser(prog="drillsweep", description=(
         "Drill-string stick-slip and bit-bounce: simulate the two-DOF axial-torsional model and "
@@ -48,6 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_sweep.add_commands(sub)
     cli_map.add_commands(sub)
     cli_escape.add_commands(sub)
+    cli_edge.add_commands(sub)
     cli_periodic.add_commands(sub)
     cli_run.add_commands(sub, build_parser)
     cli_plot.add_commands(sub)

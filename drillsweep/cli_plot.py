@@ -29,7 +29,7 @@ from .errors import InputError
 #: Output formats the figure can be written in (by extension).
 FORMATS = ("png", "pdf", "svg")
 FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors",
-           "orbit", "map", "basins", "fractions", "branch", "escape")  # = plot.FIGURES
+           "orbit", "map", "basins", "fractions", "branch", "escape", "edge")  # = plot.FIGURES
 MAP_QUANTITIES = ("regime", "severity", "attractor_class")  # = plot.MAP_QUANTITIES
 
 
@@ -118,7 +118,8 @@ def add_commands(sub: argparse._SubParsersAction) -> None:
                     "with --classify. Grid files are drawn as the figure of their command: "
                     "map (regime map in the WOB-RPM plane with severity contours), basins "
                     "(basins of attraction), fractions (stacked attractor fractions); an escape "
-                    "file as escape (its survival curve and escape-rate fit).")
+                    "file as escape (its survival curve and escape-rate fit); an edge file as edge (bracket "
+                    "widths, the edge trajectory's passages, returns per lag, its exponent).")
     p.add_argument("files", nargs="+", metavar="FILE.h5", help="drillsweep HDF5 file(s)")
     p.add_argument("--figure", choices=FIGURES, default=None,
                    help="figure kind (default: the natural one for the file)")

@@ -314,6 +314,8 @@ def cmd_info(args: argparse.Namespace) -> int:
         from .escape import escape_line
 
         print(f"  {escape_line(s['escape'])}")
+    for line in s.get("edge", []):
+        print(f"  {line}")
     if "samples" in s:
         print(f"  samples: {s['samples']}")
     return EXIT_OK

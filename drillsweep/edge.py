@@ -30,6 +30,7 @@ from .params import Params
 from .periodic import Problem
 from .settings import Settings
 from .simulate import handover, simulate
+from .store.variables import EDGE_STOPS
 
 #: Bisection stops when the bracket's distance (the ``distance`` callable) is below this.
 BISECT_TOL = 1e-6
@@ -188,8 +189,9 @@ class Coexistence:
     passage lies within ``d_a`` of A's points (scaled norm of :attr:`Problem.scales`: x / s_0,
     x_dot / (s_0 omega_a), theta / 1 rad, phi_dot / omega_t; A's basin is taken to hold that
     ball), label 1 (B) when ``b_pieces`` consecutive pieces starting at or after ``t_b`` [s]
-    stick (B sticks in every piece; a transient on its way to A may stick once, and a single
-    sticking piece would make the label depend on where the pieces' grid falls). Not x alone: at
+    stick, or satisfy ``b_when`` (a piece rule, :class:`drillsweep.escape.Leave`) when given (B
+    sticks in every piece; a transient on its way to A may stick once, and a single sticking
+    piece would make the label depend on where the pieces' grid falls). Not x alone: at
     480 m starts on the segment from A to the zero start also spend 300-500 s bouncing at x > 3
     mm without sticking and then reach A (a transient; measured, benchmarks/RESULTS.md "Multiple shooting and the edge state");
     and not before t_b: a transient that sticks once on its way to A must not count as B, or the
@@ -210,8 +212,9 @@ class Coexistence:
 
     def __init__(self, params: Params, settings: Settings, orbit_points: np.ndarray,
                  d_a: float = 1e-3, piece: float = 50.0, t_b: float = 200.0, b_pieces: int = 3,
-                 t_max: float = 2000.0):
+                 t_max: float = 2000.0, b_when=None):
         self.params, self.prob = params, Problem(params, settings)
+        self.b_when = b_when        # a piece rule (escape.Leave) for B; None: the piece sticks
         self.settings = self.prob.settings.replace(classify=True, shoot=False, settle=False)
         self.orbit = np.asarray(orbit_points, dtype=np.float64)
         self.d_a, self.piece, self.t_b, self.t_max = d_a, piece, t_b, t_max
@@ -239,12 +242,16 @@ class Coexistence:
                 raise InputError(f"a labelling run failed at t = {t:g} s: {r.status.message}")
             if r.sections.shape[0] and self.distance_to_a(r.sections[-1, 1:]) < self.d_a:
                 return 0
-            sticking = sticking + 1 if r.stick_slip and t >= self.t_b else 0
+            sticking = sticking + 1 if self.on_b(r) and t >= self.t_b else 0
             if sticking >= self.b_pieces:
                 return 1
             t += self.piece
             z = _state(r)
         return int(sticking > 0)
+
+    def on_b(self, piece) -> bool:
+        """Whether a piece looks like B: it sticks, or satisfies ``b_when`` when one is given."""
+        return bool(piece.stick_slip) if self.b_when is None else self.b_when.left(piece)
 
     def advance(self, z: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """The state after dt [s] and the lobe passages on the way (t from 0)."""
@@ -288,3 +295,282 @@ def return_distances(sections: np.ndarray, scales: np.ndarray, p_max: int) -> np
         if u.shape[0] > p:
             out[p - 1] = float(np.min(np.linalg.norm(u[p:] - u[:-p], axis=1)))
     return out
+
+
+# --- the ``edge`` command: one edge track per parameter value --------------------------------------
+
+EDGE = "edge"
+STOPS = EDGE_STOPS                # how a point's tracking ended (store.variables)
+#: Lags of the return distances stored per point.
+LAGS = 24
+#: Closest returns shot for a saddle orbit, at each of the two best lags.
+SHOOT_SEEDS = 2
+#: Passages from this time on [s] count as the edge trajectory (the first rounds approach it).
+SKIP = 50.0
+
+
+@dataclass(frozen=True)
+class EdgeRun:
+    """One parameter value's edge track (what each point of an edge file computes; picklable).
+
+    Shoots A from ``seed`` (p = ``period`` lobe passages), tracks the edge from A's section
+    point (as a state: :func:`state_from_section`) to the start the point is given (B's side),
+    ``rounds`` rounds of ``dt`` seconds with the bracket's width ``width`` (:func:`track`, the
+    labels of :class:`Coexistence` with pieces of dt), then reads the edge trajectory: its
+    pieces re-run from the rounds' starts (their observables), its lobe passages from ``SKIP``
+    seconds on (return distances per lag, distance to A), and multiple shooting
+    (:func:`drillsweep.multishoot.multishoot`) from the closest returns at the two best lags
+    for a periodic edge state. Returns the record of :data:`~drillsweep.store.variables.
+    EDGE_VARIABLES` beside the point record of the stitched pieces.
+    """
+
+    seed: tuple[float, float, float, float]
+    period: int
+    rounds: int
+    dt: float
+    width: float
+    d_a: float
+    t_b: float
+    b_pieces: int
+    t_label: float
+    b_when: object = None             # escape.Leave or None (the piece sticks)
+    sections: int = 2048              # lobe passages of the edge trajectory kept (the last)
+
+    def __call__(self, params: Params, settings: Settings, state: np.ndarray, phi_mr0: float
+                 ) -> dict[str, object]:
+        from .periodic import orbit_points, shoot
+
+        a_orbit = shoot(params, settings, self.seed, self.period)
+        rec = _empty_record(self)
+        rec.update(a_record(a_orbit))
+        if not a_orbit.converged:        # (build_edge checked every value; kept for safety)
+            return _finish(rec, self, params, settings, state, phi_mr0, None, None, "run-failed")
+        co = Coexistence(params, settings, orbit_points(Problem(params, settings), a_orbit),
+                         d_a=self.d_a, piece=self.dt, t_b=self.t_b, b_pieces=self.b_pieces,
+                         t_max=self.t_label, b_when=self.b_when)
+        b = np.r_[np.asarray(state, dtype=np.float64), float(phi_mr0)]
+        try:
+            label_b = co.label(b)
+            if label_b == 0:
+                return _finish(rec, self, params, settings, state, phi_mr0, co, None,
+                               "no-bracket")
+            tr = track(co.label, co.advance, co.distance,
+                       state_from_section(a_orbit.section_point), b, self.rounds, self.dt,
+                       tol=self.width, label_a=0, label_b=label_b)
+        except InputError:
+            return _finish(rec, self, params, settings, state, phi_mr0, co, None, "run-failed")
+        stop = "label-noise" if tr.stop_reason else "rounds"
+        return _finish(rec, self, params, settings, state, phi_mr0, co, tr, stop)
+
+    def to_dict(self) -> dict[str, object]:
+        return {"seed": list(self.seed), "period": self.period, "rounds": self.rounds,
+                "dt": self.dt, "width": self.width, "d_a": self.d_a, "t_b": self.t_b,
+                "b_pieces": self.b_pieces, "t_label": self.t_label,
+                "b_when": None if self.b_when is None else self.b_when.to_dict(),
+                "b_when_text": "" if self.b_when is None else self.b_when.text,
+                "sections": self.sections}
+
+
+def a_record(orbit) -> dict[str, object]:
+    """Attractor A's orbit as the record keeps it."""
+    return {"a_point": np.asarray(orbit.section_point, dtype=np.float64),
+            "a_max_multiplier": orbit.max_multiplier if orbit.converged else math.nan,
+            "a_period_s": orbit.period if orbit.converged else math.nan}
+
+
+def _empty_record(run: EdgeRun) -> dict[str, object]:
+    nan4, r = np.full(4, math.nan), run.rounds
+    return {"edge_stop": -1, "rounds_run": 0, "labels": 0, "runs": 0, "sim_time": 0.0,
+            "duration": 0.0, "width": np.full(r, math.nan), "separation": np.full(r, math.nan),
+            "round_step": np.full(r, math.nan), "round_start": np.full((r, 5), math.nan),
+            "passages": 0, "edge_sections": np.full((run.sections, 5), math.nan),
+            "return_distance": np.full(LAGS, math.nan), "distance_to_a_min": math.nan,
+            "distance_to_a_max": math.nan, "sticking_pieces": 0, "bouncing_pieces": 0,
+            "edge_contact_loss": math.nan, "separation_rate": math.nan,
+            "saddle_found": 0, "saddle_crossings": 0, "saddle_point": nan4,
+            "saddle_max_multiplier": math.nan, "saddle_period_s": math.nan,
+            "saddle_bit_bounce": -1, "saddle_stick_slip": -1}
+
+
+def _finish(rec: dict, run: EdgeRun, params: Params, settings: Settings, state, phi_mr0, co,
+            tr, stop: str) -> dict[str, object]:
+    """The record of a point: the rounds, the edge trajectory's pieces and passages, a saddle
+    orbit shot from its closest returns; the point record of the pieces stitched (or of the
+    labelling run from B's start, when there is no bracket)."""
+    from .decide import stitch
+    from .sweep import point_record
+
+    rec["edge_stop"] = STOPS.index(stop)
+    if co is not None:
+        rec["labels"], rec["runs"], rec["sim_time"] = (tr.labels if tr else 0), co.runs, \
+            co.sim_time
+    pieces = []
+    if tr is not None and tr.steps:
+        n = len(tr.steps)
+        rec["rounds_run"], rec["duration"] = n, float(sum(tr.steps))
+        rec["width"][:len(tr.widths[:n])] = tr.widths[:n]
+        rec["separation"][:n] = tr.separations
+        rec["round_step"][:n] = tr.steps
+        rec["round_start"][:n] = np.array(tr.starts)
+        pieces = [co.run(z, dt) for z, dt in zip(tr.starts, tr.steps)]
+        _read_pieces(rec, pieces, np.cumsum([0.0, *tr.steps])[:-1])
+        _read_sections(rec, run, co, tr.sections, params, settings)
+        rates = tr.exponents
+        rec["separation_rate"] = float(np.median(rates)) if rates.size else math.nan
+    if pieces:
+        start = float(sum(tr.steps[:-1]))
+        result = stitch(settings.replace(t_end=rec["duration"], transient=0.0),
+                        pieces[0].initial_state, pieces[0].phi_mr0, pieces, pieces[-1], start,
+                        None)
+    else:                             # no round: the record of B's start over one piece
+        from .simulate import simulate
+
+        result = simulate(params, settings=settings.replace(t_end=run.dt, transient=0.0),
+                          initial_state=tuple(state), phi_mr0=float(phi_mr0))
+    out = point_record(result)
+    out.update(rec)
+    return out
+
+
+def _read_pieces(rec: dict, pieces: list, starts: np.ndarray) -> None:
+    """The edge trajectory's pieces from SKIP on: how many stick and bounce, the mean contact
+    loss (time-weighted)."""
+    keep = [p for p, t in zip(pieces, starts) if t >= SKIP and p.ok] or \
+        [p for p in pieces if p.ok]
+    if not keep:
+        return
+    rec["sticking_pieces"] = sum(bool(p.stick_slip) for p in keep)
+    rec["bouncing_pieces"] = sum(bool(p.bit_bounce) for p in keep)
+    span = np.array([p.settings.t_end for p in keep])
+    rec["edge_contact_loss"] = float(np.sum(span * [p.contact_loss_fraction for p in keep])
+                                     / np.sum(span))
+
+
+def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarray, params,
+                   settings) -> None:
+    """The edge trajectory's passages from SKIP on: kept (the last ``run.sections``), their
+    return distances per lag and distance to A, and a periodic edge state shot from the closest
+    returns at the two best lags (the first that converges is kept)."""
+    from .multishoot import multishoot
+
+    sec = sections[sections[:, 0] >= SKIP] if np.any(sections[:, 0] >= SKIP) else sections
+    rec["passages"] = int(sec.shape[0])
+    if not sec.shape[0]:
+        return
+    last = sec[-run.sections:]
+    rec["edge_sections"][:last.shape[0]] = last
+    scales = co.prob.scales
+    rec["return_distance"] = return_distances(sec, scales, LAGS)
+    to_a = [co.distance_to_a(u) for u in sec[:, 1:]]
+    rec["distance_to_a_min"], rec["distance_to_a_max"] = float(min(to_a)), float(max(to_a))
+    d = rec["return_distance"]
+    u = sec[:, 1:] / scales[None, :]
+    for p in [int(i) + 1 for i in np.argsort(np.where(np.isfinite(d), d, np.inf))[:2]
+              if np.isfinite(d[i])]:
+        gaps = np.linalg.norm(u[p:] - u[:-p], axis=1)
+        for i in np.argsort(gaps, kind="stable")[:SHOOT_SEEDS]:
+            orbit = multishoot(params, settings, sec[i:i + p, 1:])
+            if orbit.converged:
+                rec.update({"saddle_found": 1, "saddle_crossings": orbit.crossings,
+                            "saddle_point": np.asarray(orbit.section_point, dtype=np.float64),
+                            "saddle_max_multiplier": orbit.max_multiplier,
+                            "saddle_period_s": orbit.period,
+                            "saddle_bit_bounce": int(orbit.bit_bounce),
+                            "saddle_stick_slip": int(orbit.stick_slip)})
+                return
+
+
+@dataclass(frozen=True)
+class EdgeSpec:
+    """An edge file: one :class:`EdgeRun` at every value of one parameter axis (a
+    :class:`drillsweep.grid.Axis`), from the start ``initial_state`` (B's side, table angle 0).
+    ``settings`` are the runs' integration settings (transient 0, classify on)."""
+
+    scenario: str
+    base: Params
+    settings: Settings
+    axis: object
+    initial_state: tuple[float, float, float, float]
+    run: EdgeRun
+    version: str = ""
+
+    kind = EDGE
+
+    @property
+    def group(self) -> str:
+        return EDGE
+
+    @property
+    def n_points(self) -> int:
+        return len(self.axis.values)
+
+    @property
+    def point_runner(self) -> EdgeRun:
+        return self.run
+
+    def group_names(self) -> list[str]:
+        return [EDGE]
+
+    def independent_points(self) -> list[tuple[str, int]]:
+        return [(EDGE, k) for k in range(self.n_points)]
+
+    def chains(self) -> list:
+        return []
+
+    def point_params(self, name: str, k: int) -> Params:
+        return self.base.replace(**{self.axis.target: self.axis.values[k]})
+
+    def start_state(self, name: str, k: int) -> tuple[np.ndarray, float]:
+        return np.array(self.initial_state, dtype=np.float64), 0.0
+
+    def where(self, k: int) -> str:
+        return f"{self.axis.name}={self.axis.values[k]:g}"
+
+    def to_dict(self) -> dict[str, object]:
+        return {"kind": EDGE, "scenario": self.scenario, "params": self.base.to_dict(),
+                "settings": self.settings.to_dict(), "axis": self.axis.to_dict(),
+                "initial_state": list(self.initial_state), **self.run.to_dict(),
+                "drillsweep_version": self.version}
+
+
+def build_edge(base: Params, settings: Settings, axis, *, seed, period: int = 1,
+               initial_state=(0.0,) * 4, rounds: int = 40, dt: float = 10.0,
+               width: float = 1e-5, d_a: float = 1e-3, t_b: float = 200.0, b_pieces: int = 3,
+               t_label: float = 2000.0, b_when=None, scenario: str = "") -> EdgeSpec:
+    """Validate and resolve an edge file's spec (one-line InputErrors): the numbers, and A's
+    orbit, shot from ``seed`` at every value of the axis (a seed that converges nowhere near
+    is refused here, before any file is made)."""
+    from ._version import __version__
+    from .periodic import shoot
+    from .simulate import check_state
+
+    for name, v in (("--rounds", rounds), ("--period", period), ("--b-pieces", b_pieces)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+            raise InputError(f"{name} must be an integer of at least 1, got {v!r}")
+    for name, v in (("--dt", dt), ("--width", width), ("--d-a", d_a)):
+        if not (math.isfinite(v) and v > 0):
+            raise InputError(f"{name} must be positive, got {v:g}")
+    if not (math.isfinite(t_b) and t_b >= 0):
+        raise InputError(f"--t-b must be a time of at least 0 s, got {t_b:g}")
+    if not (math.isfinite(t_label) and t_label >= t_b + b_pieces * dt):
+        raise InputError(f"--t-label {t_label:g} s must leave room for {b_pieces} pieces of "
+                         f"{dt:g} s after --t-b {t_b:g} s")
+    if axis.is_state or axis.target == "sample":
+        raise InputError(f"--axis {axis.name}: the edge is tracked along a parameter")
+    seed = np.asarray(seed, dtype=np.float64)
+    if seed.shape != (4,) or not np.all(np.isfinite(seed)) or not seed[3] > 0:
+        raise InputError(f"--orbit takes A's section point x,x_dot,theta,phi_dot (four finite "
+                         f"numbers, phi_dot > 0), got {','.join(f'{v:g}' for v in seed.ravel())}")
+    initial_state = check_state(initial_state, "--ic")
+    run_settings = settings.resolved(base).replace(t_end=float(dt), transient=0.0,
+                                                   classify=True, shoot=False, settle=False)
+    for value in axis.values:
+        orbit = shoot(base.replace(**{axis.target: value}), run_settings, seed, int(period))
+        if not orbit.converged or not orbit.stable:
+            why = orbit.reason if not orbit.converged else \
+                f"it is unstable (|mu|max {orbit.max_multiplier:.4g})"
+            raise InputError(f"--orbit: no stable period-{period} orbit A from the seed at "
+                             f"{axis.name}={value:g}: {why}")
+    run = EdgeRun(tuple(float(v) for v in seed), int(period), int(rounds), float(dt),
+                  float(width), float(d_a), float(t_b), int(b_pieces), float(t_label), b_when)
+    return EdgeSpec(scenario, base, run_settings, axis, tuple(initial_state), run, __version__)

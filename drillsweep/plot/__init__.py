@@ -27,6 +27,7 @@ Three layers, so that a notebook can take any of them:
   figure_fractions        (fractions)           grid, ``sweep="fractions"``, catalogued
   figure_branch           (branches)            branch file(s) (``continue``), + a sweep
   figure_escape           (survival curve)      escape file (``escape``), analysed
+  figure_edge             (edge tracking)       edge file (``edge``)
   ======================  ====================  ======================================
 
 Conventions (the paper's look): stick-slip is an open green circle and bit-bounce a small blue
@@ -163,7 +164,7 @@ from .style import (
 
 #: Figure kinds known to :func:`make_figure` and the ``plot`` subcommand.
 FIGURES = ("scenario", "length", "enlargement", "frequency", "attractors", "orbit", "map",
-           "basins", "fractions", "branch", "escape")
+           "basins", "fractions", "branch", "escape", "edge")
 
 
 def natural_figure(kind: str, sweep: str = "") -> str:
@@ -175,7 +176,7 @@ def natural_figure(kind: str, sweep: str = "") -> str:
     if kind == "branch":
         return "branch"
     if kind == "sweep":
-        if sweep in ("length", "frequency", "escape") or sweep in GRID_SWEEPS:
+        if sweep in ("length", "frequency", "escape", "edge") or sweep in GRID_SWEEPS:
             return sweep
         raise InputError(f"sweep file with unknown sweep={sweep!r} (expected length, frequency, "
                          f"{', '.join(GRID_SWEEPS)})")
@@ -232,6 +233,15 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
         from .escape import figure_escape
 
         return figure_escape(paths[0], fig=fig)
+    if figure == "edge":
+        if xlim is not None or groups or all_peaks or overlay or rpm_axis or quantity is not None:
+            raise InputError("the edge figure takes one edge file and no other option")
+        if len(paths) > 1 or kinds[0] != ("sweep", "edge"):
+            raise InputError(f"the edge figure needs one edge file (drillsweep edge); "
+                             f"{paths[0]} is a {kinds[0][1] or kinds[0][0]} file")
+        from .edge import figure_edge
+
+        return figure_edge(paths[0], fig=fig)
     grid = figure in GRID_SWEEPS
     applies = {"xlim": figure != "attractors" and not grid,
                "all_peaks": figure in ("length", "enlargement", "frequency"),

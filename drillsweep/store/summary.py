@@ -10,6 +10,7 @@ import numpy as np
 
 from ..basin_entropy import BasinEntropy
 from ..errors import InputError
+from .edge import summary as edge_summary
 from .escape import summary as escape_summary
 from .grids import read_basin_entropy
 from .read import _class_names
@@ -78,6 +79,9 @@ def summarize(path: str | os.PathLike) -> dict[str, object]:
         escape = escape_summary(f)             # an escape ensemble's statistics
         if escape is not None:
             out["escape"] = escape
+        edge = edge_summary(f)                 # an edge file's tracks
+        if edge is not None:
+            out["edge"] = edge
         if out["kind"] == "trajectory" and "t" in f:
             out["samples"] = int(f["t"].shape[0])
         return out

@@ -127,10 +127,71 @@ ESCAPE_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
 )
 
 
+#: Per-point variables of an edge file (drillsweep.edge, one edge track per parameter value),
+#: after the others; their extra dimensions are the layout's (:func:`edge_dims`).
+EDGE_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
+    ("edge_stop", "i1", None, -1, "1", "how the tracking ended (flag_meanings)"),
+    ("a_point", "f8", "orbit_point", np.nan, "m, m/s, rad, rad/s", "section point of attractor A's orbit (x, x_dot, theta, phi_dot)"),
+    ("a_max_multiplier", "f8", None, np.nan, "1", "largest Floquet multiplier modulus of A"),
+    ("a_period_s", "f8", None, np.nan, "s", "period of A"),
+    ("rounds_run", "i8", None, -1, "1", "rounds of bisection and advance run"),
+    ("labels", "i8", None, -1, "1", "starts labelled (A or B)"),
+    ("runs", "i8", None, -1, "1", "simulations of the labelling and tracking"),
+    ("sim_time", "f8", None, np.nan, "s", "time simulated by the labelling and tracking"),
+    ("duration", "f8", None, np.nan, "s", "time the edge trajectory was tracked"),
+    ("width", "f8", "round", np.nan, "1", "bracket width after each round's bisection (scaled distance)"),
+    ("separation", "f8", "round", np.nan, "1", "distance of the bracketing pair at the end of each round (scaled)"),
+    ("round_step", "f8", "round", np.nan, "s", "each round's advance"),
+    ("round_start", "f8", "round_state", np.nan, "m, m/s, rad, rad/s, rad", "edge trajectory's state at each round's start (x, x_dot, phi, phi_dot, phi_mr); advancing it by round_step gives the round's piece"),
+    ("passages", "i8", None, -1, "1", "lobe passages of the edge trajectory from 50 s on"),
+    ("edge_sections", "f8", "edge_passage", np.nan, "s, m, m/s, rad, rad/s", "the last of those lobe passages (t, x, x_dot, theta, phi_dot; NaN-padded)"),
+    ("return_distance", "f8", "lag", np.nan, "1", "smallest scaled |s(i+p) - s(i)| over the passages, per lag p"),
+    ("distance_to_a_min", "f8", None, np.nan, "1", "smallest scaled distance of a passage to A's points"),
+    ("distance_to_a_max", "f8", None, np.nan, "1", "largest scaled distance of a passage to A's points"),
+    ("sticking_pieces", "i8", None, -1, "1", "pieces of the edge trajectory (from 50 s) that stick"),
+    ("bouncing_pieces", "i8", None, -1, "1", "pieces of the edge trajectory (from 50 s) that bounce"),
+    ("edge_contact_loss", "f8", None, np.nan, "1", "time fraction of the edge trajectory (from 50 s) without contact"),
+    ("separation_rate", "f8", None, np.nan, "1/s", "median over the rounds of ln(separation / width) / round_step: the edge's unstable exponent"),
+    ("saddle_found", "i1", None, -1, "1", "a periodic orbit was shot from the closest returns (1) or not (0)"),
+    ("saddle_crossings", "i2", None, -1, "1", "its period in lobe passages (0 none)"),
+    ("saddle_point", "f8", "orbit_point", np.nan, "m, m/s, rad, rad/s", "its section point (x, x_dot, theta, phi_dot)"),
+    ("saddle_max_multiplier", "f8", None, np.nan, "1", "its largest Floquet multiplier modulus (> 1: a saddle)"),
+    ("saddle_period_s", "f8", None, np.nan, "s", "its period"),
+    ("saddle_bit_bounce", "i1", None, -1, "1", "it loses contact (1) or not (0)"),
+    ("saddle_stick_slip", "i1", None, -1, "1", "it sticks (1) or not (0)"),
+)
+
+
+def edge_dims(rounds: int, sections: int, lags: int) -> tuple:
+    """The extra dimensions of :data:`EDGE_VARIABLES`: name -> the scales of its axes."""
+    rnd = Coord("round", np.arange(rounds, dtype=np.int64), "1", "round of edge tracking")
+    state = Coord("edge_state", np.array(("x", "x_dot", "phi", "phi_dot", "phi_mr"),
+                                         dtype=object), "", "state component")
+    passage = Coord("edge_passage", np.arange(sections, dtype=np.int64), "1",
+                    "index of a stored lobe passage of the edge trajectory (oldest first)")
+    column = Coord("edge_column", np.array(SECTION_COLUMNS, dtype=object), "",
+                   "section point component")
+    point = Coord("orbit_component", np.array(SECTION_COLUMNS[1:], dtype=object), "",
+                  "section point component")
+    lag = Coord("lag", np.arange(1, lags + 1, dtype=np.int64), "1", "return lag p [passages]")
+    return (("round", (rnd,)), ("round_state", (rnd, state)), ("edge_passage", (passage, column)),
+            ("lag", (lag,)), ("orbit_point", (point,)))
+
+
 def decision_meanings() -> str:
     from ..decide import REASONS
 
     return " ".join(("not_computed", *(r.replace("-", "_") for r in REASONS)))
+
+
+#: How an edge point's tracking ended (``edge_stop`` = the index; -1 not computed): it ran every
+#: round; a round's advanced ends both reached one attractor even with dt halved (label noise);
+#: the start on B's side reaches A (no bracket); a labelling run failed.
+EDGE_STOPS = ("rounds", "label-noise", "no-bracket", "run-failed")
+
+
+def edge_meanings() -> str:
+    return " ".join(("not_computed", *(r.replace("-", "_") for r in EDGE_STOPS)))
 
 
 def shoot_meanings() -> str:
@@ -147,6 +208,7 @@ def variables_of(group) -> tuple[tuple[str, str, str | None, object, str, str], 
             + (SHOOT_VARIABLES if "periodic" in group else ())
             + (DECIDE_VARIABLES if "decision" in group else ())
             + (ESCAPE_VARIABLES if "escaped" in group else ())
+            + (EDGE_VARIABLES if "edge_stop" in group else ())
             + (MAPPER_VARIABLES if "mapped" in group else ()))
 
 
@@ -176,6 +238,7 @@ class GroupLayout:
     attrs: dict
     aux: tuple[Coord, ...] = ()
     variables: tuple = ()
+    extra_dims: tuple = ()         # (name, (Coord, ...)) the variables' own extra dimensions
 
     @property
     def shape(self) -> tuple[int, ...]:

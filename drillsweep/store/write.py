@@ -34,6 +34,7 @@ from .variables import (
     GroupLayout,
     class_meanings,
     decision_meanings,
+    edge_meanings,
     shoot_meanings,
     variables_of,
 )
@@ -340,6 +341,9 @@ def _create_group(f: h5py.File, layout: GroupLayout, settings) -> None:
         column.make_scale("section_column")
         extra_dims["section"] = (section, column)
     variables += tuple(layout.variables)
+    scales: dict[str, h5py.Dataset] = {}
+    for key, axes in layout.extra_dims:
+        extra_dims[key] = tuple(_layout_scale(g, c, scales) for c in axes)
     if settings.shoot:
         variables += SHOOT_VARIABLES
         extra_dims["multiplier"] = (make_scale(g, "multiplier", np.arange(4, dtype=np.int64), "1",
@@ -361,6 +365,8 @@ def _create_group(f: h5py.File, layout: GroupLayout, settings) -> None:
                     "regime": REGIME_MEANINGS, "periodic": shoot_meanings() if settings.shoot
                     else None, "decision": decision_meanings() if settings.horizon == "decide"
                     else None}.get(name)
+        if name == "edge_stop":
+            meanings = edge_meanings()
         if meanings is not None:
             ds.attrs["flag_values"] = np.arange(-1, len(meanings.split()) - 1, dtype="i1")
             ds.attrs["flag_meanings"] = meanings
@@ -368,6 +374,21 @@ def _create_group(f: h5py.File, layout: GroupLayout, settings) -> None:
     done.attrs["units"] = "1"
     done.attrs["long_name"] = "point finished and written (1) or not (0)"
     attach(done, *coords)
+
+
+def _layout_scale(g: h5py.Group, c: Coord, made: dict) -> h5py.Dataset:
+    """The dimension scale of a layout's extra dimension, made once (string labels or numbers)."""
+    if c.name not in made:
+        values = np.asarray(c.values)
+        if values.dtype == object:
+            ds = g.create_dataset(c.name, data=values.astype(str).astype(object),
+                                  dtype=h5py.string_dtype())
+            ds.attrs["long_name"] = c.long_name
+            ds.make_scale(c.name)
+        else:
+            ds = make_scale(g, c.name, values, c.units, c.long_name)
+        made[c.name] = ds
+    return made[c.name]
 
 
 def _spec_difference(old_json: str, new_json: str) -> str:

@@ -1,0 +1,154 @@
+"""The ``edge`` command (drillsweep.edge.EdgeRun, EdgeSpec; drillsweep.cli_edge): one edge track
+per drill-pipe length between the smooth orbit A and the sticking attractor B of the restarted
+Fig 9 sweep (length-sweep preset, 5000 lbf, 480 and 520 m), a round each: what the file holds
+is what the tracking did (the stored round reproduces its piece, the bracket straddles the edge,
+the pair separates), and resume, --jobs, threads, dask and shards + merge all give the same
+file bit for bit; bad input is one line and exit 2 with no file."""
+
+from __future__ import annotations
+
+import json
+
+import h5py
+import numpy as np
+import pytest
+from sweep_helpers import assert_same_results, cli, cli_inproc, stop_after
+
+#: The smooth orbit at 500 m (`simulate --scenario length-sweep --wob 5000 --set l_dp=500 --shoot`).
+SEED = "0.0008876129798780993,0.012946809666441527,0.010462981482384524,3.0899944503171777"
+EDGE = ["edge", "--wob", "5000", "--ldp", "480:520:40", "--orbit", SEED, "--rounds", "1",
+        "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("edge")
+    mp = pytest.MonkeyPatch()
+    try:
+        assert cli_inproc([*EDGE, "--jobs", "1", "--out", "ref.h5"], d, mp) == 0
+    finally:
+        mp.undo()
+    return d / "ref.h5"
+
+
+def _model(path):
+    from drillsweep import Params, Settings
+
+    with h5py.File(path, "r") as f:
+        spec = json.loads(f.attrs["spec_json"])
+        data = {k: f["edge"][k][()] for k in f["edge"] if isinstance(f["edge"][k], h5py.Dataset)}
+    return spec, Params(**spec["params"]), Settings(**spec["settings"]), data
+
+
+def test_the_stored_round_is_what_the_tracking_did(reference):
+    """A side of the bracket is labelled A, its piece (round_start advanced by round_step) gives
+    the stored passages, the bracket is narrower than --width and the pair then separates: the
+    edge's unstable direction."""
+    from drillsweep import edge as E
+    from drillsweep.periodic import Problem, orbit_points, shoot
+
+    spec, params, settings, d = _model(reference)
+    assert list(d["edge_stop"]) == [0, 0] and list(d["rounds_run"]) == [1, 1]
+    for k, l_dp in enumerate(d["l_dp"]):
+        p = params.replace(l_dp=float(l_dp))
+        a = shoot(p, settings, np.array(spec["seed"]), 1)
+        assert np.array_equal(a.section_point, d["a_point"][k])
+        co = E.Coexistence(p, settings, orbit_points(Problem(p, settings), a), piece=10.0)
+        start = d["round_start"][k, 0]
+        assert co.label(start) == 0
+        _, sections = co.advance(start, float(d["round_step"][k, 0]))
+        stored = d["edge_sections"][k]
+        stored = stored[np.isfinite(stored[:, 0])]
+        assert np.array_equal(sections, stored)
+        assert d["width"][k, 0] < 1e-5 < d["separation"][k, 0]
+        assert d["separation_rate"][k] > 0
+        assert d["distance_to_a_min"][k] > 1e-3      # the edge trajectory is not on A
+
+
+def test_info_and_the_figure(reference, tmp_path, capsys):
+    from drillsweep.cli import main
+
+    assert main(["info", str(reference)]) == 0
+    out = capsys.readouterr().out
+    assert "edge at l_dp = 480 m: 1 rounds, 10 s tracked; separation rate +" in out
+    assert "edge at l_dp = 520 m: " in out
+    assert main(["plot", str(reference), "--out", str(tmp_path / "e.png")]) == 0
+    assert (tmp_path / "e.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("run", [["--jobs", "2"], ["--jobs", "2", "--backend", "threads"]])
+def test_jobs_and_threads_give_the_same_file(run, reference, tmp_path, monkeypatch):
+    assert cli_inproc([*EDGE, *run, "--out", "b.h5"], tmp_path, monkeypatch) == 0
+    assert_same_results(reference, tmp_path / "b.h5")
+
+
+def test_shards_merged_equal_the_whole(reference, tmp_path, monkeypatch):
+    for i in (0, 1):
+        assert cli_inproc([*EDGE, "--jobs", "1", "--shard", f"{i}/2", "--out", "s.h5"],
+                          tmp_path, monkeypatch) == 0
+    assert cli_inproc(["merge", "s.shard-0-of-2.h5", "s.shard-1-of-2.h5", "--out", "m.h5"],
+                      tmp_path, monkeypatch) == 0
+    assert_same_results(reference, tmp_path / "m.h5")
+
+
+def test_resume_after_a_partial_run_equals_an_uninterrupted_one(reference, tmp_path,
+                                                                 monkeypatch):
+    from drillsweep.store import SweepFile
+
+    real = stop_after(monkeypatch, SweepFile, "write_point", 1)
+    assert cli_inproc([*EDGE, "--jobs", "1", "--out", "r.h5"], tmp_path, monkeypatch) == 130
+    with h5py.File(tmp_path / "r.h5", "r") as f:
+        assert f["edge"]["done"][()].sum() == 1
+    monkeypatch.setattr(SweepFile, "write_point", real)
+    assert cli_inproc([*EDGE, "--jobs", "1", "--out", "r.h5", "--resume"], tmp_path,
+                      monkeypatch) == 0
+    assert_same_results(reference, tmp_path / "r.h5")
+
+
+BAD = [
+    (["--rounds", "0"], "--rounds"), (["--dt", "0"], "--dt"), (["--width", "-1"], "--width"),
+    (["--orbit", "0.001,0.01,0.01"], "--orbit"), (["--orbit", "0.001,0.01,0.01,-3"], "--orbit"),
+    (["--orbit", "0.02,0.5,1.5,9"], "no stable period-1 orbit A"),
+    (["--t-label", "100"], "--t-label"), (["--b-when", "speed>3"], "unknown observable"),
+    (["--ldp", "480:400:40"], "l_dp"), (["--t-end", "100"], "--t-end"),
+    (["--horizon", "decide"], "--horizon fixed"), (["--period", "0"], "--period"),
+]
+
+
+@pytest.mark.parametrize("change, message", BAD)
+def test_bad_input_is_one_line_and_exit_2(change, message, tmp_path, monkeypatch, capsys):
+    argv = list(EDGE)
+    for flag, value in zip(change[::2], change[1::2]):
+        if flag in argv:
+            argv[argv.index(flag) + 1] = value
+        else:
+            argv += [flag, value]
+    assert cli_inproc([*argv, "--out", "bad.h5"], tmp_path, monkeypatch) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_state_axis_is_refused(tmp_path, monkeypatch, capsys):
+    argv = [a for a in EDGE if a not in ("--ldp", "480:520:40")]
+    assert cli_inproc([*argv, "--axis", "x=0:0.001:0.001", "--out", "bad.h5"], tmp_path,
+                      monkeypatch) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_existing_file_is_not_clobbered(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "x.h5"
+    out.write_bytes(b"keep")
+    assert cli_inproc([*EDGE, "--out", "x.h5"], tmp_path, monkeypatch) == 2
+    assert "already exists" in capsys.readouterr().err and out.read_bytes() == b"keep"
+
+
+def test_dask_gives_the_same_file(reference, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster:
+        proc = cli([*EDGE, "--backend", "dask", "--scheduler", cluster.scheduler_address,
+                    "--out", "dask.h5"], cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert_same_results(reference, tmp_path / "dask.h5")
