@@ -280,13 +280,22 @@ def _converge(prob: Problem, seed: np.ndarray, p: int) -> tuple[PeriodicOrbit, f
     20 RPM orbit at 4000 m wander 1e-6-1e-5 at rtol 1e-9), and a class must not hinge on
     that."""
     orbit = _shoot(prob, seed, p)
-    u = np.asarray(orbit.section_point, dtype=np.float64)
     if orbit.converged:
         return orbit, 0.0
-    if not orbit.residual <= ORBIT_NOISE:
+    return orbit_at_noise(prob, orbit, ORBIT_NOISE)
+
+
+def orbit_at_noise(prob: Problem, orbit: PeriodicOrbit, limit: float
+                   ) -> tuple[PeriodicOrbit, float]:
+    """A Newton that did not converge, taken as the orbit to the return map's noise: when its
+    last iterate's residual and the map's noise there (:func:`map_noise`) are both within
+    ``limit`` (scaled), the orbit through that iterate (multipliers from DP^p there) and the
+    noise; else the failure unchanged and the noise (inf where it was not measured)."""
+    u, p = np.asarray(orbit.section_point, dtype=np.float64), orbit.crossings
+    if not orbit.residual <= limit:
         return orbit, math.inf
     noise = map_noise(prob, u, p)
-    if not noise <= ORBIT_NOISE:
+    if not noise <= limit:
         return orbit, noise
     rm = prob.evaluate(u, p)
     if not rm.ok:

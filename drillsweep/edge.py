@@ -303,8 +303,10 @@ EDGE = "edge"
 STOPS = EDGE_STOPS                # how a point's tracking ended (store.variables)
 #: Lags of the return distances stored per point.
 LAGS = 24
-#: Closest returns shot for a saddle orbit, at each of the two best lags.
+#: Closest returns shot for a saddle orbit, at each of the two lags shot (shooting_lags).
 SHOOT_SEEDS = 2
+#: A lag is shot when its closest return is within this factor of the closest at any lag.
+RETURN_FACTOR = 10.0
 #: Passages from this time on [s] count as the edge trajectory (the first rounds approach it).
 SKIP = 50.0
 
@@ -319,8 +321,13 @@ class EdgeRun:
     labels of :class:`Coexistence` with pieces of dt), then reads the edge trajectory: its
     pieces re-run from the rounds' starts (their observables), its lobe passages from ``SKIP``
     seconds on (return distances per lag, distance to A), and multiple shooting
-    (:func:`drillsweep.multishoot.multishoot`) from the closest returns at the two best lags
-    for a periodic edge state. Returns the record of :data:`~drillsweep.store.variables.
+    (:func:`drillsweep.multishoot.multishoot`) from the closest returns at two lags
+    (:func:`shooting_lags`) for a periodic edge state; a Newton that does not converge is that
+    orbit to the return map's noise when its residual and the noise are within ORBIT_NOISE, the
+    rule of the decided classes (:func:`drillsweep.decide.orbit_at_noise`; the noise is stored:
+    at 400 m the period-3 edge state crosses the contact band, where P^3 deviates from its
+    linearisation by 4e-6 to 9e-6 (scaled) at rtol 1e-8 for steps of 1e-7 to 1e-4, so Newton
+    cannot reach the shooting tolerance 1e-6). Returns the record of :data:`~drillsweep.store.variables.
     EDGE_VARIABLES` beside the point record of the stitched pieces.
     """
 
@@ -388,6 +395,7 @@ def _empty_record(run: EdgeRun) -> dict[str, object]:
             "distance_to_a_max": math.nan, "sticking_pieces": 0, "bouncing_pieces": 0,
             "edge_contact_loss": math.nan, "separation_rate": math.nan,
             "saddle_found": 0, "saddle_crossings": 0, "saddle_point": nan4,
+            "saddle_residual": math.nan, "saddle_noise": math.nan,
             "saddle_max_multiplier": math.nan, "saddle_period_s": math.nan,
             "saddle_bit_bounce": -1, "saddle_stick_slip": -1}
 
@@ -450,7 +458,8 @@ def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarra
                    settings) -> None:
     """The edge trajectory's passages from SKIP on: kept (the last ``run.sections``), their
     return distances per lag and distance to A, and a periodic edge state shot from the closest
-    returns at the two best lags (the first that converges is kept)."""
+    returns at two lags (the first that converges is kept)."""
+    from .decide import ORBIT_NOISE, orbit_at_noise
     from .multishoot import multishoot
 
     sec = sections[sections[:, 0] >= SKIP] if np.any(sections[:, 0] >= SKIP) else sections
@@ -463,21 +472,33 @@ def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarra
     rec["return_distance"] = return_distances(sec, scales, LAGS)
     to_a = [co.distance_to_a(u) for u in sec[:, 1:]]
     rec["distance_to_a_min"], rec["distance_to_a_max"] = float(min(to_a)), float(max(to_a))
-    d = rec["return_distance"]
     u = sec[:, 1:] / scales[None, :]
-    for p in [int(i) + 1 for i in np.argsort(np.where(np.isfinite(d), d, np.inf))[:2]
-              if np.isfinite(d[i])]:
+    for p in shooting_lags(rec["return_distance"]):
         gaps = np.linalg.norm(u[p:] - u[:-p], axis=1)
         for i in np.argsort(gaps, kind="stable")[:SHOOT_SEEDS]:
-            orbit = multishoot(params, settings, sec[i:i + p, 1:])
+            orbit, noise = multishoot(params, settings, sec[i:i + p, 1:]), 0.0
+            if not orbit.converged:      # stalled at the map's noise (across the contact band)
+                orbit, noise = orbit_at_noise(co.prob, orbit, ORBIT_NOISE)
             if orbit.converged:
                 rec.update({"saddle_found": 1, "saddle_crossings": orbit.crossings,
+                            "saddle_residual": orbit.residual, "saddle_noise": noise,
                             "saddle_point": np.asarray(orbit.section_point, dtype=np.float64),
                             "saddle_max_multiplier": orbit.max_multiplier,
                             "saddle_period_s": orbit.period,
                             "saddle_bit_bounce": int(orbit.bit_bounce),
                             "saddle_stick_slip": int(orbit.stick_slip)})
                 return
+
+
+def shooting_lags(d: np.ndarray, count: int = 2) -> list[int]:
+    """The lags p (1-based) to shoot a periodic edge state at: the ``count`` smallest whose
+    return distance d[p - 1] is within RETURN_FACTOR of the smallest (a period-3 state returns
+    as closely at 6, 9, ...; its own period is the first of them)."""
+    finite = np.isfinite(d)
+    if not finite.any():
+        return []
+    best = float(np.min(d[finite]))
+    return [int(i) + 1 for i in np.flatnonzero(finite & (d <= RETURN_FACTOR * best))[:count]]
 
 
 @dataclass(frozen=True)

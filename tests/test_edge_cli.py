@@ -152,3 +152,51 @@ def test_dask_gives_the_same_file(reference, tmp_path):
                     "--out", "dask.h5"], cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert_same_results(reference, tmp_path / "dask.h5")
+
+
+# --- reading the edge trajectory -----------------------------------------------------------------
+
+def test_the_lags_shot_are_the_first_near_the_closest_return():
+    from drillsweep.edge import shooting_lags
+
+    d = np.array([2.0, 0.5, 3e-6, 1.0, 0.4, 2e-6, 0.9, 1.0, 2e-6, np.nan])
+    assert shooting_lags(d) == [3, 6]          # not 6 and 9, the two smallest
+    assert shooting_lags(np.full(4, np.nan)) == []
+
+
+#: A passage of the edge trajectory at 400 m (5000 lbf) once it has reached the period-3 edge
+#: state (`edge --ldp 400 --rounds 40`, t = 343 s): it returns within 3e-6 (scaled) at lag 3.
+EDGE_400M = (0.0024449299433526085, 0.0033225728731295485, -0.03240669033574051,
+             2.8761686149278907)
+
+
+def test_the_400m_edge_state_is_a_period_3_saddle_at_the_maps_noise():
+    """From passages that return at lag 3, the reading shoots a period-3 orbit with one
+    multiplier outside the unit circle (1.265: one unstable direction, an edge state). Newton
+    cannot reach the shooting tolerance there (the orbit crosses the contact band; P^3 is
+    smooth only to ~1e-5), so it is the orbit to the map's noise, which is stored."""
+    from drillsweep import edge as E
+    from drillsweep.periodic import Problem, orbit_points, shoot
+    from drillsweep.simulate import resolve
+    from drillsweep.units import parse_force
+
+    params, settings = resolve("length-sweep", None, l_dp=400.0, F_b=parse_force("5000lbf"))
+    settings = settings.replace(classify=True, t_end=10.0, transient=0.0)
+    prob = Problem(params, settings)
+    pts = [np.asarray(EDGE_400M)]
+    for _ in range(11):
+        pts.append(prob.evaluate(pts[-1], 1, jacobian=False).point.copy())
+    sections = np.column_stack((SKIP_T + np.arange(12.0), np.array(pts)))
+    a = shoot(params, settings, np.array([float(v) for v in SEED.split(",")]), 1)
+    co = E.Coexistence(params, settings, orbit_points(prob, a), piece=10.0)
+    run = E.EdgeRun(tuple(a.section_point), 1, 1, 10.0, 1e-5, 1e-3, 200.0, 3, 2000.0)
+    rec = E._empty_record(run)
+    E._read_sections(rec, run, co, sections, params, settings)
+    assert rec["return_distance"][2] < 1e-4 < rec["return_distance"][0]
+    assert rec["saddle_found"] == 1 and rec["saddle_crossings"] == 3
+    assert abs(rec["saddle_max_multiplier"] - 1.265) < 2e-3
+    assert prob.tolerance < rec["saddle_noise"] < 1e-4
+    assert rec["saddle_bit_bounce"] == 1 and rec["saddle_stick_slip"] == 0
+
+
+SKIP_T = 60.0          # passage times past edge.SKIP, so every passage counts

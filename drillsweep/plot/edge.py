@@ -9,6 +9,7 @@ import numpy as np
 
 from ..store.edge import EdgeData, read_edge
 from ..store.read import N_PER_LBF, _short
+from ..store.variables import EDGE_STOPS
 from .style import _add_footer, _new_figure, _tolerance_text
 
 
@@ -25,8 +26,10 @@ def figure_edge(source, *, fig=None):
         label = f"{ax_spec['target']} = {data.values[k]:g} {unit}"
         n = int(d["rounds_run"][k])
         t = np.cumsum(np.r_[0.0, d["round_step"][k][:n]])
-        a_round.semilogy(t[:-1], d["width"][k][:n], color=c, ls=":", lw=1.0)
-        a_round.semilogy(t[1:], d["separation"][k][:n], color=c, lw=1.2, label=label,
+        # each round: from the bisected width up to the separation, then down to the next width
+        a_round.semilogy(np.repeat(t, 2)[1:-1],
+                         np.column_stack((d["width"][k][:n], d["separation"][k][:n])).ravel(),
+                         "-", color=c, lw=1.1, marker=".", ms=4, label=label,
                          gid=f"separation_{k}")
         s = d["edge_sections"][k]
         s = s[np.isfinite(s[:, 0])]
@@ -40,7 +43,7 @@ def figure_edge(source, *, fig=None):
         a_lag.semilogy(np.arange(1, lag.size + 1), lag, "o-", color=c, ms=3, lw=0.8)
     a_round.set_xlabel("time along the edge trajectory [s]")
     a_round.set_ylabel("scaled distance")
-    a_round.set_title("bracket width (dotted) and the pair's separation after each round",
+    a_round.set_title("each round: the bracket's width, then the pair's separation",
                       fontsize="medium")
     if len(done):
         a_round.legend(fontsize="small", loc="lower right")
@@ -54,12 +57,17 @@ def figure_edge(source, *, fig=None):
                     fontsize="medium")
     if len(done):
         x = data.values[done]
-        a_rate.plot(x, d["separation_rate"][done], "o-", color="k", gid="rate")
+        a_rate.plot(x, d["separation_rate"][done], "o", color="k", gid="rate")
         saddle = done[d["saddle_found"][done] == 1]
         if saddle.size:
             a_rate.plot(data.values[saddle], d["separation_rate"][saddle], "x", color="tab:red",
                         ms=10, mew=2.0, label="a saddle orbit was found", gid="rate_saddle")
-            a_rate.legend(fontsize="small")
+    none = np.flatnonzero(data.done & (d["edge_stop"] == EDGE_STOPS.index("no-bracket")))
+    if none.size:
+        a_rate.plot(data.values[none], np.zeros(none.size), "o", mfc="none", mec="0.5",
+                    label="the start reaches A: no bracket", gid="rate_none")
+    if a_rate.get_legend_handles_labels()[0]:
+        a_rate.legend(fontsize="small")
     a_rate.axhline(0.0, color="0.6", lw=0.8)
     a_rate.set_xlabel(f"{ax_spec['target']} [{unit}]")
     a_rate.set_ylabel("separation rate (median over the rounds) [1/s]")

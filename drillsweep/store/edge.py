@@ -83,7 +83,9 @@ def edge_lines(data: EdgeData) -> list[str]:
             line += (f"; saddle orbit p{int(d['saddle_crossings'][k])}, |mu|max "
                      f"{d['saddle_max_multiplier'][k]:.4g}"
                      + (", bouncing" if int(d["saddle_bit_bounce"][k]) == 1 else "")
-                     + (", sticking" if int(d["saddle_stick_slip"][k]) == 1 else ""))
+                     + (", sticking" if int(d["saddle_stick_slip"][k]) == 1 else "")
+                     + (f", to the return map's noise {d['saddle_noise'][k]:.1g}"
+                        if d["saddle_noise"][k] > 0 else ""))
         else:
             line += "; no periodic orbit from the closest returns"
         out.append(line)

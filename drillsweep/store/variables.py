@@ -155,6 +155,8 @@ EDGE_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
     ("saddle_found", "i1", None, -1, "1", "a periodic orbit was shot from the closest returns (1) or not (0)"),
     ("saddle_crossings", "i2", None, -1, "1", "its period in lobe passages (0 none)"),
     ("saddle_point", "f8", "orbit_point", np.nan, "m, m/s, rad, rad/s", "its section point (x, x_dot, theta, phi_dot)"),
+    ("saddle_residual", "f8", None, np.nan, "1", "its scaled residual |P^p(u) - u| (multiple shooting's over the nodes)"),
+    ("saddle_noise", "f8", None, np.nan, "1", "the return map's noise there when Newton did not reach the shooting tolerance and the orbit is taken to that noise (decide.ORBIT_NOISE; 0: converged to the tolerance)"),
     ("saddle_max_multiplier", "f8", None, np.nan, "1", "its largest Floquet multiplier modulus (> 1: a saddle)"),
     ("saddle_period_s", "f8", None, np.nan, "s", "its period"),
     ("saddle_bit_bounce", "i1", None, -1, "1", "it loses contact (1) or not (0)"),
