@@ -24,6 +24,9 @@ from .options import (
 )
 
 rounds_count = int_at_least("--rounds", 1)
+#: [s] simulated per round of tracking, for estimates: its labels run many pieces (measured at
+#: 400-580 m, 5000 lbf, rtol 1e-8, dt 10 s: 3400-4300 s per round; sweeps/edge_ldp.toml).
+SIM_PER_ROUND = 4500.0
 period_count = int_at_least("--period", 1)
 pieces_count = int_at_least("--b-pieces", 1)
 
@@ -119,7 +122,7 @@ def edge_job(args: argparse.Namespace) -> Job:
     out = resolve_out(args, default_out(spec))
     describe = (f"edge: {spec.n_points} value(s) of {spec.axis.name}, {spec.run.rounds} rounds "
                 f"of {spec.run.dt:g} s, bisection to {spec.run.width:g}")
-    span = spec.run.rounds * spec.run.dt * 30          # labels: tens of runs per round
+    span = spec.run.rounds * SIM_PER_ROUND           # for run --dry-run's estimate
     return Job("edge", out, describe, spec.n_points, span,
                lambda a: _execute(spec, out, a), spec)
 

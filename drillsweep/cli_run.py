@@ -26,7 +26,7 @@ def add_commands(sub: argparse._SubParsersAction,
     p = sub.add_parser(
         "run", help="run sweeps described in a TOML file (sweeps/*.toml)",
         description="Run the sweeps of a TOML spec (any flag of length, frequency, simulate, "
-                    "attractors, map, basins or fractions as a key; 'include' lists other specs). Every spec is validated "
+                    "attractors, map, basins, fractions, escape or edge as a key; 'include' lists other specs). Every spec is validated "
                     "before anything runs.")
     p.add_argument("spec", metavar="SPEC.toml")
     p.add_argument("--dry-run", action="store_true",
@@ -38,7 +38,8 @@ def add_commands(sub: argparse._SubParsersAction,
 
 
 #: The commands a spec may name with ``sweep = ...`` (each sets a ``job`` builder on its parser).
-SPEC_KINDS = ("length", "frequency", "simulate", "attractors", "map", "basins", "fractions")
+SPEC_KINDS = ("length", "frequency", "simulate", "attractors", "map", "basins", "fractions",
+              "escape", "edge")
 _RUN_KEYS = {"jobs", "resume", "overwrite", "quiet", "backend", "scheduler", "shard"}
 
 

@@ -307,6 +307,9 @@ LAGS = 24
 SHOOT_SEEDS = 2
 #: A lag is shot when its closest return is within this factor of the closest at any lag.
 RETURN_FACTOR = 10.0
+#: A saddle's sides are labelled this far (scaled) along its leading eigenvector (saddle_sides;
+#: at 400, 520, 580 and 700 m the labels were the same at 1e-4, 1e-3 and 1e-2).
+SIDE_STEP = 1e-3
 #: Passages from this time on [s] count as the edge trajectory (the first rounds approach it).
 SKIP = 50.0
 
@@ -396,6 +399,7 @@ def _empty_record(run: EdgeRun) -> dict[str, object]:
             "edge_contact_loss": math.nan, "separation_rate": math.nan,
             "saddle_found": 0, "saddle_crossings": 0, "saddle_point": nan4,
             "saddle_residual": math.nan, "saddle_noise": math.nan,
+            "saddle_sides": np.full(2, -1, dtype=np.int8),
             "saddle_max_multiplier": math.nan, "saddle_period_s": math.nan,
             "saddle_bit_bounce": -1, "saddle_stick_slip": -1}
 
@@ -486,8 +490,26 @@ def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarra
                             "saddle_max_multiplier": orbit.max_multiplier,
                             "saddle_period_s": orbit.period,
                             "saddle_bit_bounce": int(orbit.bit_bounce),
-                            "saddle_stick_slip": int(orbit.stick_slip)})
+                            "saddle_stick_slip": int(orbit.stick_slip),
+                            "saddle_sides": saddle_sides(co, orbit)})
                 return
+
+
+def saddle_sides(co: Coexistence, orbit, step: float = SIDE_STEP) -> np.ndarray:
+    """The labels (0 A, 1 B) of the starts ``step`` (scaled) either side of a saddle orbit's
+    section point along its leading eigenvector (of DP^p there; the real part where the leading
+    multiplier is complex): [A, B] in either order when its unstable manifold leads to both --
+    the orbit separates the two basins, an edge state -- and one label twice when it lies inside
+    one basin's boundary set (e.g. on the chaotic edge, both sides reaching A)."""
+    u, p = np.asarray(orbit.section_point, dtype=np.float64), orbit.crossings
+    rm = co.prob.evaluate(u, p)
+    if not rm.ok:
+        return np.full(2, -1, dtype=np.int8)
+    w, vecs = np.linalg.eig(rm.jacobian)
+    v = np.real(vecs[:, int(np.argmax(np.abs(w)))])
+    v = v / np.linalg.norm(v / co.prob.scales)
+    return np.array([co.label(state_from_section(u + sign * step * v)) for sign in (1.0, -1.0)],
+                    dtype=np.int8)
 
 
 def shooting_lags(d: np.ndarray, count: int = 2) -> list[int]:

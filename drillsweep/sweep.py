@@ -701,7 +701,7 @@ def estimate_seconds(job, n_jobs: int, spans: tuple[float, float] = (100.0, 300.
     spec = job.spec
     if spec is None:            # simulate / attractors: one parameter set, n runs in sequence
         return job.n_points * job.t_end * 1e-4 + JOB_OVERHEAD
-    t_end = spec.settings.t_end
+    t_end = job.t_end           # a point's span: settings.t_end, or an upper bound of pieces
     short, long = (min(s, t_end) for s in spans)
     chains = spec.chains()
     points = spec.independent_points() + [pt for ch in chains for pt in ch]

@@ -174,7 +174,8 @@ def test_the_400m_edge_state_is_a_period_3_saddle_at_the_maps_noise():
     """From passages that return at lag 3, the reading shoots a period-3 orbit with one
     multiplier outside the unit circle (1.265: one unstable direction, an edge state). Newton
     cannot reach the shooting tolerance there (the orbit crosses the contact band; P^3 is
-    smooth only to ~1e-5), so it is the orbit to the map's noise, which is stored."""
+    smooth only to ~1e-5), so it is the orbit to the map's noise, which is stored. Its two sides
+    along the unstable eigenvector reach A and B: it separates the basins."""
     from drillsweep import edge as E
     from drillsweep.periodic import Problem, orbit_points, shoot
     from drillsweep.simulate import resolve
@@ -197,6 +198,7 @@ def test_the_400m_edge_state_is_a_period_3_saddle_at_the_maps_noise():
     assert abs(rec["saddle_max_multiplier"] - 1.265) < 2e-3
     assert prob.tolerance < rec["saddle_noise"] < 1e-4
     assert rec["saddle_bit_bounce"] == 1 and rec["saddle_stick_slip"] == 0
+    assert list(rec["saddle_sides"]) == [0, 1]      # its unstable manifold leads to A and to B
 
 
 SKIP_T = 60.0          # passage times past edge.SKIP, so every passage counts

@@ -85,7 +85,7 @@ def edge_lines(data: EdgeData) -> list[str]:
                      + (", bouncing" if int(d["saddle_bit_bounce"][k]) == 1 else "")
                      + (", sticking" if int(d["saddle_stick_slip"][k]) == 1 else "")
                      + (f", to the return map's noise {d['saddle_noise'][k]:.1g}"
-                        if d["saddle_noise"][k] > 0 else ""))
+                        if d["saddle_noise"][k] > 0 else "") + "; " + _sides(d["saddle_sides"][k]))
         else:
             line += "; no periodic orbit from the closest returns"
         out.append(line)
@@ -93,6 +93,16 @@ def edge_lines(data: EdgeData) -> list[str]:
     if missing:
         out.append(f"edge: {missing} value(s) not done yet (resume or merge)")
     return out
+
+
+def _sides(labels) -> str:
+    """What the saddle's two sides say (edge.saddle_sides)."""
+    got = sorted(int(v) for v in labels)
+    if got == [0, 1]:
+        return "its sides reach A and B: the edge state, separating the basins"
+    if -1 in got:
+        return "its sides not labelled"
+    return f"both sides reach {'AB'[got[0]]}: inside the edge set, not separating"
 
 
 def summary(f: h5py.File) -> list[str] | None:

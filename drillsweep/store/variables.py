@@ -161,6 +161,7 @@ EDGE_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
     ("saddle_period_s", "f8", None, np.nan, "s", "its period"),
     ("saddle_bit_bounce", "i1", None, -1, "1", "it loses contact (1) or not (0)"),
     ("saddle_stick_slip", "i1", None, -1, "1", "it sticks (1) or not (0)"),
+    ("saddle_sides", "i1", "side", -1, "1", "where the starts 1e-3 (scaled) either side of it along its leading eigenvector go (0 A, 1 B): A and B, an edge state separating the basins"),
 )
 
 
@@ -176,8 +177,10 @@ def edge_dims(rounds: int, sections: int, lags: int) -> tuple:
     point = Coord("orbit_component", np.array(SECTION_COLUMNS[1:], dtype=object), "",
                   "section point component")
     lag = Coord("lag", np.arange(1, lags + 1, dtype=np.int64), "1", "return lag p [passages]")
+    side = Coord("side", np.array(("plus", "minus"), dtype=object), "",
+                 "side of the saddle along its leading eigenvector")
     return (("round", (rnd,)), ("round_state", (rnd, state)), ("edge_passage", (passage, column)),
-            ("lag", (lag,)), ("orbit_point", (point,)))
+            ("lag", (lag,)), ("orbit_point", (point,)), ("side", (side,)))
 
 
 def decision_meanings() -> str:
