@@ -394,7 +394,8 @@ def _empty_record(run: EdgeRun) -> dict[str, object]:
             "duration": 0.0, "width": np.full(r, math.nan), "separation": np.full(r, math.nan),
             "round_step": np.full(r, math.nan), "round_start": np.full((r, 5), math.nan),
             "passages": 0, "edge_sections": np.full((run.sections, 5), math.nan),
-            "return_distance": np.full(LAGS, math.nan), "distance_to_a_min": math.nan,
+            "return_distance": np.full(LAGS, math.nan), "return_lag": 0,
+            "distance_to_a_min": math.nan,
             "distance_to_a_max": math.nan, "sticking_pieces": 0, "bouncing_pieces": 0,
             "edge_contact_loss": math.nan, "separation_rate": math.nan,
             "saddle_found": 0, "saddle_crossings": 0, "saddle_point": nan4,
@@ -477,7 +478,9 @@ def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarra
     to_a = [co.distance_to_a(u) for u in sec[:, 1:]]
     rec["distance_to_a_min"], rec["distance_to_a_max"] = float(min(to_a)), float(max(to_a))
     u = sec[:, 1:] / scales[None, :]
-    for p in shooting_lags(rec["return_distance"]):
+    lags = shooting_lags(rec["return_distance"])
+    rec["return_lag"] = lags[0] if lags else 0
+    for p in lags:
         gaps = np.linalg.norm(u[p:] - u[:-p], axis=1)
         for i in np.argsort(gaps, kind="stable")[:SHOOT_SEEDS]:
             orbit, noise = multishoot(params, settings, sec[i:i + p, 1:]), 0.0

@@ -194,6 +194,7 @@ def test_the_400m_edge_state_is_a_period_3_saddle_at_the_maps_noise():
     rec = E._empty_record(run)
     E._read_sections(rec, run, co, sections, params, settings)
     assert rec["return_distance"][2] < 1e-4 < rec["return_distance"][0]
+    assert rec["return_lag"] == 3
     assert rec["saddle_found"] == 1 and rec["saddle_crossings"] == 3
     assert abs(rec["saddle_max_multiplier"] - 1.265) < 2e-3
     assert prob.tolerance < rec["saddle_noise"] < 1e-4

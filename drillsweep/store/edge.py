@@ -70,14 +70,14 @@ def edge_lines(data: EdgeData) -> list[str]:
             out.append(head + "a labelling run failed")
             continue
         lag = d["return_distance"][k]
-        best = int(np.nanargmin(lag)) + 1 if np.any(np.isfinite(lag)) else 0
+        best = int(d["return_lag"][k])
         line = (f"{head}{int(d['rounds_run'][k])} rounds, {d['duration'][k]:g} s tracked"
                 + (" (stopped: label noise)" if stop == "label-noise" else "")
                 + f"; separation rate {d['separation_rate'][k]:+.3g} 1/s (median)"
                 + f"; sticks in {int(d['sticking_pieces'][k])}, bounces in "
                 f"{int(d['bouncing_pieces'][k])} pieces, contact lost "
                 f"{100 * d['edge_contact_loss'][k]:.0f} %")
-        if best:
+        if best > 0:
             line += f"; closest return {lag[best - 1]:.2g} at lag {best}"
         if int(d["saddle_found"][k]) == 1:
             line += (f"; saddle orbit p{int(d['saddle_crossings'][k])}, |mu|max "

@@ -146,6 +146,7 @@ EDGE_VARIABLES: tuple[tuple[str, str, str | None, object, str, str], ...] = (
     ("passages", "i8", None, -1, "1", "lobe passages of the edge trajectory from 50 s on"),
     ("edge_sections", "f8", "edge_passage", np.nan, "s, m, m/s, rad, rad/s", "the last of those lobe passages (t, x, x_dot, theta, phi_dot; NaN-padded)"),
     ("return_distance", "f8", "lag", np.nan, "1", "smallest scaled |s(i+p) - s(i)| over the passages, per lag p"),
+    ("return_lag", "i2", None, -1, "1", "the first lag whose closest return is within 10x the smallest at any lag (a periodic edge state's period; 0 none)"),
     ("distance_to_a_min", "f8", None, np.nan, "1", "smallest scaled distance of a passage to A's points"),
     ("distance_to_a_max", "f8", None, np.nan, "1", "largest scaled distance of a passage to A's points"),
     ("sticking_pieces", "i8", None, -1, "1", "pieces of the edge trajectory (from 50 s) that stick"),
