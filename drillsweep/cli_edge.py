@@ -16,11 +16,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .errors import InputError
 from .jobs import Job, execute_sweep, file_attributes, resolve_out, run_job
 from .options import (
     EXIT_OK, add_model_options, add_point_options, int_at_least, integration_changes,
-    model_changes, positive_float, refuse_given_twice, state_tuple,
+    model_changes, positive_float, refuse_given_twice, refuse_options, state_tuple,
 )
 
 rounds_count = int_at_least("--rounds", 1)
@@ -88,11 +87,7 @@ def resolve_edge(args: argparse.Namespace):
     from .grid import parse_axis
     from .simulate import resolve
 
-    for key, what in _REFUSED.items():
-        if getattr(args, key, None):
-            raise InputError(f"edge does not take {what}")
-    if args.horizon == "decide":
-        raise InputError("edge runs pieces of --dt; give --horizon fixed")
+    refuse_options(args, "edge", _REFUSED, "pieces of --dt")
     text = f"l_dp={args.ldp_range}" if args.ldp_range else args.axis
     axis = parse_axis(text, "param")
     refuse_given_twice(args, {axis.target: "--ldp " + args.ldp_range if args.ldp_range

@@ -18,7 +18,7 @@ from .errors import InputError
 from .jobs import Job, execute_sweep, file_attributes, resolve_out, run_job
 from .options import (
     EXIT_OK, add_model_options, add_point_options, given_fields, int_at_least,
-    integration_changes, model_changes, positive_float, state_tuple,
+    integration_changes, model_changes, positive_float, refuse_options, state_tuple,
 )
 
 members_count = int_at_least("--members", 1)
@@ -77,12 +77,8 @@ def resolve_escape(args: argparse.Namespace):
     from .simulate import resolve
     from .units import parse_number
 
-    for key, what in _REFUSED.items():
-        if getattr(args, key, None):
-            raise InputError(f"escape does not take {what}")
-    if args.horizon == "decide":
-        raise InputError("escape runs every member in pieces of --piece up to --t-max; "
-                         "give --horizon fixed")
+    refuse_options(args, "escape", _REFUSED,
+                   "every member in pieces of --piece up to --t-max")
     if args.ic is not None and args.from_time is None:
         raise InputError("--ic is the start of the --from-time run; with --state give the state")
     if args.phi_mr0 is not None and args.from_time is not None:

@@ -203,6 +203,18 @@ def _methods() -> tuple[str, ...]:
     return ("rkf45", "rodas", "auto")
 
 
+def refuse_options(args: argparse.Namespace, command: str, refused: dict[str, str],
+                   pieces: str) -> None:
+    """One line for an integration option that a command running its own pieces does not take
+    (``refused``: option dest -> how to name it), and for ``--horizon decide`` (``pieces`` says
+    what it runs instead)."""
+    for key, what in refused.items():
+        if getattr(args, key, None):
+            raise InputError(f"{command} does not take {what}")
+    if getattr(args, "horizon", None) == "decide":
+        raise InputError(f"{command} runs {pieces}; give --horizon fixed")
+
+
 def integration_changes(args: argparse.Namespace) -> dict[str, object]:
     changes: dict[str, object] = {}
     for name in ("t_end", "transient", "rtol", "atol", "max_step", "stick_threshold", "transition",

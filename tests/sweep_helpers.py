@@ -170,3 +170,22 @@ def stop_after(monkeypatch, owner, name: str, n: int):
 
     monkeypatch.setattr(owner, name, run_then_stop)
     return real
+
+
+def with_flags(argv: list[str], change: list[str]) -> list[str]:
+    """``argv`` with each FLAG VALUE pair of ``change`` replacing that flag's value, or added."""
+    argv = list(argv)
+    for flag, value in zip(change[::2], change[1::2]):
+        if flag in argv:
+            argv[argv.index(flag) + 1] = value
+        else:
+            argv += [flag, value]
+    return argv
+
+
+def assert_one_line_error(capsys, message: str, directory: Path) -> None:
+    """The command printed one line ``error: ...`` holding ``message`` and left ``directory``
+    empty (no file, not even a partial one)."""
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
+    assert list(directory.iterdir()) == []

@@ -12,7 +12,9 @@ import json
 import h5py
 import numpy as np
 import pytest
-from sweep_helpers import assert_same_results, cli, cli_inproc, stop_after
+from sweep_helpers import (
+    assert_one_line_error, assert_same_results, cli, cli_inproc, stop_after, with_flags,
+)
 
 #: The smooth orbit at 500 m (`simulate --scenario length-sweep --wob 5000 --set l_dp=500 --shoot`).
 SEED = "0.0008876129798780993,0.012946809666441527,0.010462981482384524,3.0899944503171777"
@@ -117,16 +119,9 @@ BAD = [
 
 @pytest.mark.parametrize("change, message", BAD)
 def test_bad_input_is_one_line_and_exit_2(change, message, tmp_path, monkeypatch, capsys):
-    argv = list(EDGE)
-    for flag, value in zip(change[::2], change[1::2]):
-        if flag in argv:
-            argv[argv.index(flag) + 1] = value
-        else:
-            argv += [flag, value]
+    argv = with_flags(EDGE, change)
     assert cli_inproc([*argv, "--out", "bad.h5"], tmp_path, monkeypatch) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
-    assert list(tmp_path.iterdir()) == []
+    assert_one_line_error(capsys, message, tmp_path)
 
 
 def test_a_state_axis_is_refused(tmp_path, monkeypatch, capsys):

@@ -12,7 +12,9 @@ import math
 import h5py
 import numpy as np
 import pytest
-from sweep_helpers import assert_same_results, cli, cli_inproc, stop_after
+from sweep_helpers import (
+    assert_one_line_error, assert_same_results, cli, cli_inproc, stop_after, with_flags,
+)
 
 from drillsweep.errors import InputError
 from drillsweep.escape import parse_leave, piece_ends, statistics, survival
@@ -211,16 +213,9 @@ BAD = [
 
 @pytest.mark.parametrize("change, message", BAD)
 def test_bad_input_is_one_line_and_exit_2(change, message, tmp_path, monkeypatch, capsys):
-    argv = list(ENSEMBLE)
-    for flag, value in zip(change[::2], change[1::2]):
-        if flag in argv:
-            argv[argv.index(flag) + 1] = value
-        else:
-            argv += [flag, value]
+    argv = with_flags(ENSEMBLE, change)
     assert cli_inproc([*argv, "--out", "bad.h5"], tmp_path, monkeypatch) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
-    assert list(tmp_path.iterdir()) == []
+    assert_one_line_error(capsys, message, tmp_path)
 
 
 @pytest.mark.parametrize("state", ["nan,0,0,0", "0,inf,0,0", "0,0,0"])

@@ -10,7 +10,9 @@ import json
 import h5py
 import numpy as np
 import pytest
-from sweep_helpers import assert_same_results, cli, cli_inproc, stop_after
+from sweep_helpers import (
+    assert_one_line_error, assert_same_results, cli, cli_inproc, stop_after, with_flags,
+)
 
 from drillsweep import mapper as M
 
@@ -458,15 +460,9 @@ def test_bad_mapper_input_is_one_line_and_exit_2(change, message, tmp_path, monk
     argv = list(MAPPED)
     if change[0] == "--no-escape":
         argv, change = [*argv, "--no-escape"], change[1:]
-    for flag, value in zip(change[::2], change[1::2]):
-        if flag in argv:
-            argv[argv.index(flag) + 1] = value
-        else:
-            argv += [flag, value]
+    argv = with_flags(argv, change)
     assert cli_inproc([*argv, "--out", "bad.h5"], tmp_path, monkeypatch) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
-    assert list(tmp_path.iterdir()) == []
+    assert_one_line_error(capsys, message, tmp_path)
 
 
 def test_a_mapper_setting_without_mapper_is_refused(tmp_path, monkeypatch, capsys):

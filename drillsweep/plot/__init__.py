@@ -224,24 +224,17 @@ def make_figure(paths: Sequence[str | os.PathLike], figure: str | None = None, *
                              "the branch figure (give a sweep file beside the branch file to "
                              "overlay it)")
         return figure_branch(paths, groups, xlim=xlim, fig=fig)
-    if figure == "escape":
+    if figure in ("escape", "edge"):    # one file of that command, no option
         if xlim is not None or groups or all_peaks or overlay or rpm_axis or quantity is not None:
-            raise InputError("the escape figure takes one escape file and no other option")
-        if len(paths) > 1 or kinds[0] != ("sweep", "escape"):
-            raise InputError(f"the escape figure needs one escape file (drillsweep escape); "
-                             f"{paths[0]} is a {kinds[0][1] or kinds[0][0]} file")
-        from .escape import figure_escape
-
-        return figure_escape(paths[0], fig=fig)
-    if figure == "edge":
-        if xlim is not None or groups or all_peaks or overlay or rpm_axis or quantity is not None:
-            raise InputError("the edge figure takes one edge file and no other option")
-        if len(paths) > 1 or kinds[0] != ("sweep", "edge"):
-            raise InputError(f"the edge figure needs one edge file (drillsweep edge); "
-                             f"{paths[0]} is a {kinds[0][1] or kinds[0][0]} file")
-        from .edge import figure_edge
-
-        return figure_edge(paths[0], fig=fig)
+            raise InputError(f"the {figure} figure takes one {figure} file and no other option")
+        if len(paths) > 1 or kinds[0] != ("sweep", figure):
+            raise InputError(f"the {figure} figure needs one {figure} file (drillsweep "
+                             f"{figure}); {paths[0]} is a {kinds[0][1] or kinds[0][0]} file")
+        if figure == "escape":
+            from .escape import figure_escape as draw
+        else:
+            from .edge import figure_edge as draw
+        return draw(paths[0], fig=fig)
     grid = figure in GRID_SWEEPS
     applies = {"xlim": figure != "attractors" and not grid,
                "all_peaks": figure in ("length", "enlargement", "frequency"),
