@@ -30,6 +30,7 @@ from .params import Params
 from .periodic import Problem
 from .settings import Settings
 from .simulate import handover, simulate
+from .sweep import OneGroup
 from .store.variables import EDGE_STOPS
 
 #: Bisection stops when the bracket's distance (the ``distance`` callable) is below this.
@@ -527,7 +528,7 @@ def shooting_lags(d: np.ndarray, count: int = 2) -> list[int]:
 
 
 @dataclass(frozen=True)
-class EdgeSpec:
+class EdgeSpec(OneGroup):
     """An edge file: one :class:`EdgeRun` at every value of one parameter axis (a
     :class:`drillsweep.grid.Axis`), from the start ``initial_state`` (B's side, table angle 0).
     ``settings`` are the runs' integration settings (transient 0, classify on)."""
@@ -543,25 +544,8 @@ class EdgeSpec:
     kind = EDGE
 
     @property
-    def group(self) -> str:
-        return EDGE
-
-    @property
     def n_points(self) -> int:
         return len(self.axis.values)
-
-    @property
-    def point_runner(self) -> EdgeRun:
-        return self.run
-
-    def group_names(self) -> list[str]:
-        return [EDGE]
-
-    def independent_points(self) -> list[tuple[str, int]]:
-        return [(EDGE, k) for k in range(self.n_points)]
-
-    def chains(self) -> list:
-        return []
 
     def point_params(self, name: str, k: int) -> Params:
         return self.base.replace(**{self.axis.target: self.axis.values[k]})

@@ -38,6 +38,7 @@ import numpy as np
 from .errors import InputError
 from .params import Params
 from .settings import Settings
+from .sweep import OneGroup
 
 ESCAPE = "escape"
 #: Piece observables an exit rule may test: Result attribute -> (SI unit, units accepted with
@@ -156,7 +157,7 @@ class MemberRun:
 
 
 @dataclass(frozen=True)
-class EscapeSpec:
+class EscapeSpec(OneGroup):
     """An escape ensemble: ``members`` starts on ``state`` (with the table angle ``phi_mr0``),
     member k (1-based) shifted by k * ``spread`` in x, each run by ``run``. ``origin`` says where
     the state came from (--state, or --from-time T of a run from ``ic``); ``t_start_stats`` is
@@ -181,25 +182,8 @@ class EscapeSpec:
         return self.state
 
     @property
-    def group(self) -> str:
-        return ESCAPE
-
-    @property
     def n_points(self) -> int:
         return self.members
-
-    @property
-    def point_runner(self) -> MemberRun:
-        return self.run
-
-    def group_names(self) -> list[str]:
-        return [ESCAPE]
-
-    def independent_points(self) -> list[tuple[str, int]]:
-        return [(ESCAPE, k) for k in range(self.members)]
-
-    def chains(self) -> list:
-        return []
 
     def point_params(self, name: str, k: int) -> Params:
         return self.base

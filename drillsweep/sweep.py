@@ -155,6 +155,31 @@ class SweepSpec:
         }
 
 
+class OneGroup:
+    """What :func:`run_sweep` asks of a spec whose points are independent runs of one group
+    named ``kind`` (escape members, edge tracks): the spec gives ``kind``, ``n_points`` and its
+    ``run`` (the picklable point runner)."""
+
+    kind = ""
+
+    @property
+    def group(self) -> str:
+        return self.kind
+
+    @property
+    def point_runner(self):
+        return self.run
+
+    def group_names(self) -> list[str]:
+        return [self.kind]
+
+    def independent_points(self) -> list[tuple[str, int]]:
+        return [(self.kind, k) for k in range(self.n_points)]
+
+    def chains(self) -> list:
+        return []
+
+
 def _wob_label(wob_N: float) -> str:
     lbf = wob_N / N_PER_LBF
     return f"wob{lbf:.0f}lbf" if abs(lbf - round(lbf)) < 1e-6 * max(1.0, lbf) else f"wob{lbf:.6g}lbf"
