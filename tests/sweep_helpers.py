@@ -189,3 +189,24 @@ def assert_one_line_error(capsys, message: str, directory: Path) -> None:
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and message in err[0], err
     assert list(directory.iterdir()) == []
+
+
+def sharded_and_merged(argv: list[str], tmp_path: Path, monkeypatch, shards: int = 2) -> Path:
+    """Run ``argv`` as ``shards`` shards (one worker each) and merge them; the merged file."""
+    for i in range(shards):
+        assert cli_inproc([*argv, "--jobs", "1", "--shard", f"{i}/{shards}", "--out", "s.h5"],
+                          tmp_path, monkeypatch) == 0
+    parts = [f"s.shard-{i}-of-{shards}.h5" for i in range(shards)]
+    assert cli_inproc(["merge", *parts, "--out", "m.h5"], tmp_path, monkeypatch) == 0
+    return tmp_path / "m.h5"
+
+
+def interrupted_after(argv: list[str], n: int, tmp_path: Path, monkeypatch) -> Path:
+    """Run ``argv`` on one worker, interrupted (exit 130) after n points are written; the file.
+    The writer is put back, so a ``--resume`` after it runs to the end."""
+    from drillsweep.store import SweepFile
+
+    real = stop_after(monkeypatch, SweepFile, "write_point", n)
+    assert cli_inproc([*argv, "--jobs", "1", "--out", "r.h5"], tmp_path, monkeypatch) == 130
+    monkeypatch.setattr(SweepFile, "write_point", real)
+    return tmp_path / "r.h5"

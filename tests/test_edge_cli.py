@@ -13,7 +13,8 @@ import h5py
 import numpy as np
 import pytest
 from sweep_helpers import (
-    assert_one_line_error, assert_same_results, cli, cli_inproc, stop_after, with_flags,
+    assert_one_line_error, assert_same_results, cli, cli_inproc, interrupted_after,
+    sharded_and_merged, with_flags,
 )
 
 #: The smooth orbit at 500 m (`simulate --scenario length-sweep --wob 5000 --set l_dp=500 --shoot`).
@@ -85,23 +86,13 @@ def test_jobs_and_threads_give_the_same_file(run, reference, tmp_path, monkeypat
 
 
 def test_shards_merged_equal_the_whole(reference, tmp_path, monkeypatch):
-    for i in (0, 1):
-        assert cli_inproc([*EDGE, "--jobs", "1", "--shard", f"{i}/2", "--out", "s.h5"],
-                          tmp_path, monkeypatch) == 0
-    assert cli_inproc(["merge", "s.shard-0-of-2.h5", "s.shard-1-of-2.h5", "--out", "m.h5"],
-                      tmp_path, monkeypatch) == 0
-    assert_same_results(reference, tmp_path / "m.h5")
+    assert_same_results(reference, sharded_and_merged(EDGE, tmp_path, monkeypatch))
 
 
 def test_resume_after_a_partial_run_equals_an_uninterrupted_one(reference, tmp_path,
                                                                  monkeypatch):
-    from drillsweep.store import SweepFile
-
-    real = stop_after(monkeypatch, SweepFile, "write_point", 1)
-    assert cli_inproc([*EDGE, "--jobs", "1", "--out", "r.h5"], tmp_path, monkeypatch) == 130
-    with h5py.File(tmp_path / "r.h5", "r") as f:
+    with h5py.File(interrupted_after(EDGE, 1, tmp_path, monkeypatch), "r") as f:
         assert f["edge"]["done"][()].sum() == 1
-    monkeypatch.setattr(SweepFile, "write_point", real)
     assert cli_inproc([*EDGE, "--jobs", "1", "--out", "r.h5", "--resume"], tmp_path,
                       monkeypatch) == 0
     assert_same_results(reference, tmp_path / "r.h5")

@@ -11,7 +11,8 @@ import h5py
 import numpy as np
 import pytest
 from sweep_helpers import (
-    assert_one_line_error, assert_same_results, cli, cli_inproc, stop_after, with_flags,
+    assert_one_line_error, assert_same_results, cli, cli_inproc, interrupted_after,
+    sharded_and_merged, stop_after, with_flags,
 )
 
 from drillsweep import mapper as M
@@ -393,12 +394,7 @@ def test_jobs_and_threads_give_the_same_file(run, reference, tmp_path, monkeypat
 
 
 def test_shards_merged_equal_the_whole(reference, tmp_path, monkeypatch):
-    for i in (0, 1):
-        assert cli_inproc([*MAPPED, "--jobs", "1", "--shard", f"{i}/2", "--out", "s.h5"],
-                          tmp_path, monkeypatch) == 0
-    assert cli_inproc(["merge", "s.shard-0-of-2.h5", "s.shard-1-of-2.h5", "--out", "m.h5"],
-                      tmp_path, monkeypatch) == 0
-    assert_same_mapped(reference / "ref.h5", tmp_path / "m.h5")
+    assert_same_mapped(reference / "ref.h5", sharded_and_merged(MAPPED, tmp_path, monkeypatch))
 
 
 def test_a_shard_with_another_atlas_is_refused(reference, tmp_path, monkeypatch, capsys):
@@ -417,13 +413,9 @@ def test_a_shard_with_another_atlas_is_refused(reference, tmp_path, monkeypatch,
 def test_resume_after_a_partial_run_reads_the_atlas_and_equals_the_whole(reference, tmp_path,
                                                                          monkeypatch):
     from drillsweep import mapper
-    from drillsweep.store import SweepFile
 
-    real = stop_after(monkeypatch, SweepFile, "write_point", 5)
-    assert cli_inproc([*MAPPED, "--jobs", "1", "--out", "r.h5"], tmp_path, monkeypatch) == 130
-    with h5py.File(tmp_path / "r.h5", "r") as f:
+    with h5py.File(interrupted_after(MAPPED, 5, tmp_path, monkeypatch), "r") as f:
         assert f["basins"]["done"][()].sum() == 5 and int(f["atlas"].attrs["complete"]) == 1
-    monkeypatch.setattr(SweepFile, "write_point", real)
 
     def no_learning(*a, **k):
         raise AssertionError("the atlas is in the file: a resume must not learn it again")
