@@ -32,8 +32,9 @@
 #
 # Defaults: `results/map_wob_rpm.h5`, `results/basins_2690.h5` and `results/fractions_ldp.h5`,
 # made by `python -m drillsweep run sweeps/map_wob_rpm.toml` (and `basins_2690.toml`,
-# `fractions_ldp.toml`). Any `map`, `basins` or `fractions` file works: point
-# `DRILLSWEEP_MAP_FILE`, `DRILLSWEEP_BASINS_FILE`, `DRILLSWEEP_FRACTIONS_FILE` at it. Short spans
+# `fractions_ldp.toml`); section 4 reads `results/edge_ldp.h5` (`sweeps/edge_ldp.toml`). Any
+# `map`, `basins`, `fractions` or `edge` file works: point `DRILLSWEEP_MAP_FILE`,
+# `DRILLSWEEP_BASINS_FILE`, `DRILLSWEEP_FRACTIONS_FILE`, `DRILLSWEEP_EDGE_FILE` at it. Short spans
 # give transients rather than settled motions, so the numbers printed below describe the file read,
 # nothing more.
 
@@ -56,7 +57,9 @@ from drillsweep.store import results_file, stretches
 MAP_FILE = results_file("DRILLSWEEP_MAP_FILE", "results/map_wob_rpm.h5")
 BASINS_FILE = results_file("DRILLSWEEP_BASINS_FILE", "results/basins_2690.h5")
 FRACTIONS_FILE = results_file("DRILLSWEEP_FRACTIONS_FILE", "results/fractions_ldp.h5")
-for what, path in (("map", MAP_FILE), ("basins", BASINS_FILE), ("fractions", FRACTIONS_FILE)):
+EDGE_FILE = results_file("DRILLSWEEP_EDGE_FILE", "results/edge_ldp.h5")
+for what, path in (("map", MAP_FILE), ("basins", BASINS_FILE), ("fractions", FRACTIONS_FILE),
+                   ("edge", EDGE_FILE)):
     print(f"{what:9s} file: {path}")
 
 # %% [markdown]
@@ -347,6 +350,51 @@ display(fractions_fig)
 plt.close(fractions_fig)
 
 # %% [markdown]
+# ## 4. What separates two coexisting attractors: the edge
+#
+# An `edge` file holds, per value of one parameter, the tracking of the boundary between the
+# basins of A (a stable periodic orbit) and B (the attractor the start reaches): every round's
+# bracket width and the pair's separation after it, the edge trajectory's lobe passages, its
+# closest return per lag, and a saddle orbit shot from those returns with where its two sides go
+# (`saddle_sides`: 0 A, 1 B; A and B means it separates the basins). `edge_stop` says how the
+# tracking ended (`flag_meanings`).
+
+# %%
+es = xr.open_dataset(EDGE_FILE, group="edge", engine="h5netcdf")
+E_PAR = es.attrs.get("axes_json") and json.loads(es.attrs["axes_json"])[0]["dimension"]
+stops = dict(zip(es.edge_stop.attrs["flag_values"].tolist(),
+                 es.edge_stop.attrs["flag_meanings"].split()))
+print(f"{es.sizes[E_PAR]} values of {E_PAR}; {es.sizes['round']} rounds of {es.attrs['dt']:g} s")
+for v in es[E_PAR].values:
+    p = es.sel({E_PAR: v})
+    n = int(p.rounds_run)
+    line = f"{E_PAR} = {v:g}: {stops[int(p.edge_stop)]}, {n} rounds"
+    if n > 0:
+        line += (f", separation rate {float(p.separation_rate):+.3f} 1/s, closest return "
+                 f"{float(p.return_distance.min()):.2g}")
+    if int(p.saddle_found) == 1:
+        line += (f"; saddle p{int(p.saddle_crossings)}, |mu|max "
+                 f"{float(p.saddle_max_multiplier):.4f}, sides {p.saddle_sides.values.tolist()}")
+    print(line)
+
+# %%
+edge_fig, ax = plt.subplots(figsize=(8, 4), layout="constrained")
+edge_lines = []
+for v in es[E_PAR].values:
+    p = es.sel({E_PAR: v})
+    n = int(p.rounds_run)
+    if n > 0:
+        t = np.cumsum(np.r_[0.0, p.round_step.values[:n]])
+        (line,) = ax.semilogy(t[1:], p.separation.values[:n], marker="o",
+                              label=f"{E_PAR} = {v:g}")
+        edge_lines.append(line)
+ax.axhline(float(es.attrs["width"]), color="0.5", ls=":", label="bisection width")
+ax.set_xlabel("time along the edge trajectory [s]")
+ax.set_ylabel("separation of the pair after a round (scaled)")
+ax.legend(fontsize="small")
+plt.show()
+
+# %% [markdown]
 # ## Checks
 #
 # The map's regime is the two flags (`regime = stick_slip + 2 bit_bounce`) and its shares sum to 1;
@@ -397,8 +445,19 @@ for i in range(fs.sizes[PAR]):
         assert float(frac.isel({PAR: i}).sum()) == 0.0
 assert len(frac_lines) == len(DOMINANT) >= 1
 
+# edge
+ran = es.rounds_run.values > 0
+assert (es.edge_stop.values >= 0).all() and ran.any()
+for v in es[E_PAR].values[ran]:
+    p = es.sel({E_PAR: v})
+    n = int(p.rounds_run)
+    assert (p.width.values[:n] < float(es.attrs["width"])).all()        # bisected to --width
+    assert (p.separation.values[:n] > p.width.values[:n]).all()         # and the pair separates
+    assert np.isnan(p.width.values[n:]).all()
+assert len(edge_lines) == int(ran.sum())
+
 # figures
-for fig_ in (map_fig, basins_fig, fractions_fig):
+for fig_ in (map_fig, basins_fig, fractions_fig, edge_fig):
     main = fig_.axes[0]
     assert main.get_xlabel() and main.get_ylabel(), fig_
 assert all(a.get_xlabel() and a.get_ylabel() for a in (fig.axes[0], frac_fig.axes[0]))

@@ -26,7 +26,8 @@ KERNEL_NAME = "drillsweep-notebook-test"
 
 #: Small results files: (file name, CLI arguments). Short spans and few points; the length file
 #: has two WOBs restarted and followed, the frequency file two WOBs up and down; a 3 x 3 WOB x RPM
-#: map, a 3 x 2 basins plane containing the zero start, and 3 lengths x 4 starts of fractions.
+#: map, a 3 x 2 basins plane containing the zero start, 3 lengths x 4 starts of fractions, and
+#: two rounds of edge tracking at 480 m.
 FILES = {
     "DRILLSWEEP_LENGTH_FILE": ("length.h5", [
         "length", "--wob", "5000", "--wob", "10000", "--ldp", "700:900:50", "--ic", "both",
@@ -45,6 +46,9 @@ FILES = {
     "DRILLSWEEP_FRACTIONS_FILE": ("fractions.h5", [
         "fractions", "--wob", "5000", "--ldp", "2600:2800:100", "--samples", "4", "--seed", "3",
         "--t-end", "30", "--transient", "20", "--quiet"]),
+    "DRILLSWEEP_EDGE_FILE": ("edge.h5", [
+        "edge", "--wob", "5000", "--ldp", "480", "--rounds", "2", "--quiet", "--orbit",
+        "0.0008876129798780993,0.012946809666441527,0.010462981482384524,3.0899944503171777"]),
 }
 
 #: Only warnings raised in this process by the Jupyter machinery (kernel start/stop, zmq).
