@@ -194,7 +194,8 @@ class Coexistence:
     sticks in every piece; a transient on its way to A may stick once, and a single sticking
     piece would make the label depend on where the pieces' grid falls). Not x alone: at
     480 m starts on the segment from A to the zero start also spend 300-500 s bouncing at x > 3
-    mm without sticking and then reach A (a transient; measured, benchmarks/RESULTS.md "Multiple shooting and the edge state");
+    mm without sticking and then reach A (a transient; measured, benchmarks/RESULTS.md
+    "Multiple shooting and the edge state");
     and not before t_b: a transient that sticks once on its way to A must not count as B, or the
     label would change along a trajectory and edge tracking (which needs labels kept along
     trajectories) would follow nothing. A start neither decides by t_max is labelled by its last
@@ -298,7 +299,7 @@ def return_distances(sections: np.ndarray, scales: np.ndarray, p_max: int) -> np
     return out
 
 
-# --- the ``edge`` command: one edge track per parameter value --------------------------------------
+# --- the ``edge`` command: one edge track per parameter value -----------------------------------
 
 EDGE = "edge"
 STOPS = EDGE_STOPS                # how a point's tracking ended (store.variables)
@@ -331,8 +332,9 @@ class EdgeRun:
     rule of the decided classes (:func:`drillsweep.decide.orbit_at_noise`; the noise is stored:
     at 400 m the period-3 edge state crosses the contact band, where P^3 deviates from its
     linearisation by 4e-6 to 9e-6 (scaled) at rtol 1e-8 for steps of 1e-7 to 1e-4, so Newton
-    cannot reach the shooting tolerance 1e-6). Returns the record of :data:`~drillsweep.store.variables.
-    EDGE_VARIABLES` beside the point record of the stitched pieces.
+    cannot reach the shooting tolerance 1e-6). Returns the record of
+    :data:`~drillsweep.store.variables.EDGE_VARIABLES` beside the point record of the stitched
+    pieces.
     """
 
     seed: tuple[float, float, float, float]
@@ -416,8 +418,8 @@ def _finish(rec: dict, run: EdgeRun, params: Params, settings: Settings, state, 
 
     rec["edge_stop"] = STOPS.index(stop)
     if co is not None:
-        rec["labels"], rec["runs"], rec["sim_time"] = (tr.labels if tr else 0), co.runs, \
-            co.sim_time
+        rec["labels"] = tr.labels if tr else 1      # without a track: B's start alone
+        rec["runs"], rec["sim_time"] = co.runs, co.sim_time
     pieces = []
     if tr is not None and tr.steps:
         n = len(tr.steps)
