@@ -38,6 +38,7 @@ RUNS = {                      # name: (horizon, t_end, transient, rtol)
     "decide": ("decide", 3000, 2900, 1e-8),
     "decide-rtol1e-9": ("decide", 3000, 2900, 1e-9),
     "decide-6000s": ("decide", 6000, 5900, 1e-8),
+    "decide-6000s-rtol1e-9": ("decide", 6000, 5900, 1e-9),
 }
 
 
@@ -115,7 +116,7 @@ def main() -> int:
               + f" | {other:.0f} % | {100 * undecided(d).mean():.0f} % | {med} | {cpu[name]:.0f} |")
     print("\n| pair | class kept | regime kept | period kept (periodic) |")
     print("|---|---|---|---|")
-    for base in ("fixed", "decide"):
+    for base in ("fixed", "decide", "decide-6000s"):
         for other in (f"{base}-rtol1e-9", f"{base}-3000s", f"{base}-6000s"):
             if base in data and other in data:
                 c, r, p = kept(data[base], data[other])
