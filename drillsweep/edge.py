@@ -307,8 +307,12 @@ STOPS = EDGE_STOPS                # how a point's tracking ended (store.variable
 LAGS = 24
 #: Closest returns shot for a saddle orbit, at each of the two lags shot (shooting_lags).
 SHOOT_SEEDS = 2
-#: A lag is shot when its closest return is within this factor of the closest at any lag.
+#: A lag is shot when its closest return is within this factor of the closest at any lag ...
 RETURN_FACTOR = 10.0
+#: ... and within this scaled distance (the decided classes' shooting gate, decide.SHOOT_GATE:
+#: further out Newton wanders; the saddles found at 520 and 700 m came from returns of 0.055
+#: and 0.028).
+RETURN_GATE = 0.1
 #: A saddle's sides are labelled this far (scaled) along its leading eigenvector (saddle_sides;
 #: at 400, 520, 580 and 700 m the labels were the same at 1e-4, 1e-3 and 1e-2).
 SIDE_STEP = 1e-3
@@ -466,7 +470,8 @@ def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarra
                    settings) -> None:
     """The edge trajectory's passages from SKIP on: kept (the last ``run.sections``), their
     return distances per lag and distance to A, and a periodic edge state shot from the closest
-    returns at two lags (the first that converges is kept)."""
+    returns at two lags within RETURN_GATE (the first unstable orbit that converges is kept: a
+    stable one is A, or another attractor, not an edge state)."""
     from .decide import ORBIT_NOISE, orbit_at_noise
     from .multishoot import multishoot
 
@@ -483,13 +488,13 @@ def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarra
     u = sec[:, 1:] / scales[None, :]
     lags = shooting_lags(rec["return_distance"])
     rec["return_lag"] = lags[0] if lags else 0
-    for p in lags:
+    for p in [q for q in lags if rec["return_distance"][q - 1] <= RETURN_GATE]:
         gaps = np.linalg.norm(u[p:] - u[:-p], axis=1)
         for i in np.argsort(gaps, kind="stable")[:SHOOT_SEEDS]:
             orbit, noise = multishoot(params, settings, sec[i:i + p, 1:]), 0.0
             if not orbit.converged:      # stalled at the map's noise (across the contact band)
                 orbit, noise = orbit_at_noise(co.prob, orbit, ORBIT_NOISE)
-            if orbit.converged:
+            if orbit.converged and not orbit.stable:   # a stable one is A or another attractor
                 rec.update({"saddle_found": 1, "saddle_crossings": orbit.crossings,
                             "saddle_residual": orbit.residual, "saddle_noise": noise,
                             "saddle_point": np.asarray(orbit.section_point, dtype=np.float64),

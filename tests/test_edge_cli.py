@@ -189,3 +189,29 @@ def test_the_400m_edge_state_is_a_period_3_saddle_at_the_maps_noise():
 
 
 SKIP_T = 60.0          # passage times past edge.SKIP, so every passage counts
+
+
+def test_an_orbit_shot_from_the_edge_is_a_saddle_never_a_stable_one():
+    """Passages that return onto A itself (a short track that has not left it yet) shoot A:
+    stable, so not an edge state, and no saddle is stored; nor is one shot from returns that
+    are far apart."""
+    from drillsweep import edge as E
+    from drillsweep.periodic import Problem, orbit_points, shoot
+    from drillsweep.simulate import resolve
+    from drillsweep.units import parse_force
+
+    params, settings = resolve("length-sweep", None, l_dp=480.0, F_b=parse_force("5000lbf"))
+    settings = settings.replace(classify=True, t_end=10.0, transient=0.0)
+    prob = Problem(params, settings)
+    a = shoot(params, settings, np.array([float(v) for v in SEED.split(",")]), 1)
+    co = E.Coexistence(params, settings, orbit_points(prob, a), piece=10.0)
+    run = E.EdgeRun(tuple(a.section_point), 1, 1, 10.0, 1e-5, 1e-3, 200.0, 3, 2000.0)
+    near_a = np.array(a.section_point) * (1.0 + 1e-4)
+    pts = [near_a]
+    for _ in range(8):
+        pts.append(prob.evaluate(pts[-1], 1, jacobian=False).point.copy())
+    rec = E._empty_record(run)
+    E._read_sections(rec, run, co, np.column_stack((SKIP_T + np.arange(9.0), pts)), params,
+                     settings)
+    assert rec["return_lag"] == 1 and rec["return_distance"][0] < E.RETURN_GATE
+    assert rec["saddle_found"] == 0 and np.isnan(rec["saddle_max_multiplier"])
