@@ -99,10 +99,10 @@ def _sides(labels) -> str:
     """What the saddle's two sides say (edge.saddle_sides)."""
     got = sorted(int(v) for v in labels)
     if got == [0, 1]:
-        return "its sides reach A and B: the edge state, separating the basins"
+        return "its sides reach A and B: on the basin boundary"
     if -1 in got:
         return "its sides not labelled"
-    return f"both sides reach {'AB'[got[0]]}: inside the edge set, not separating"
+    return f"both sides reach {'AB'[got[0]]}: not separating the basins there"
 
 
 def summary(f: h5py.File) -> list[str] | None:
