@@ -314,7 +314,8 @@ RETURN_FACTOR = 10.0
 #: and 0.028).
 RETURN_GATE = 0.1
 #: A saddle's sides are labelled this far (scaled) along its leading eigenvector (saddle_sides;
-#: at 400, 520, 580 and 700 m the labels were the same at 1e-4, 1e-3 and 1e-2).
+#: at the 400, 520 and 580 m saddles the labels were the same at 1e-4, 1e-3 and 1e-2; at the
+#: 700 m period-3 one the same at 1e-4 and 1e-3, both B at 1e-2).
 SIDE_STEP = 1e-3
 #: Passages from this time on [s] count as the edge trajectory (the first rounds approach it).
 SKIP = 50.0
