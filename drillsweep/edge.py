@@ -332,7 +332,9 @@ class EdgeRun:
     pieces re-run from the rounds' starts (their observables), its lobe passages from ``SKIP``
     seconds on (return distances per lag, distance to A), and multiple shooting
     (:func:`drillsweep.multishoot.multishoot`) from the closest returns at two lags
-    (:func:`shooting_lags`) for a periodic edge state; a Newton that does not converge is that
+    (:func:`shooting_lags`) for a periodic edge state, with nodes at the contact band's
+    crossings too where nodes at the passages do not converge (:func:`_band_shot`; at 400 m
+    and rtol 1e-10 only those converge); a Newton that does not converge is that
     orbit to the return map's noise when its residual and the noise are within ORBIT_NOISE, the
     rule of the decided classes (:func:`drillsweep.decide.orbit_at_noise`; the noise is stored:
     at 400 m the period-3 edge state crosses the contact band, where P^3 deviates from its
@@ -493,6 +495,8 @@ def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarra
         gaps = np.linalg.norm(u[p:] - u[:-p], axis=1)
         for i in np.argsort(gaps, kind="stable")[:SHOOT_SEEDS]:
             orbit, noise = multishoot(params, settings, sec[i:i + p, 1:]), 0.0
+            if not orbit.converged:      # nodes at the contact band too, from where it stalled
+                orbit = _band_shot(co.prob, orbit)
             if not orbit.converged:      # stalled at the map's noise (across the contact band)
                 orbit, noise = orbit_at_noise(co.prob, orbit, ORBIT_NOISE)
             if orbit.converged and not orbit.stable:   # a stable one is A or another attractor
@@ -505,6 +509,20 @@ def _read_sections(rec: dict, run: EdgeRun, co: Coexistence, sections: np.ndarra
                             "saddle_stick_slip": int(orbit.stick_slip),
                             "saddle_sides": saddle_sides(co, orbit)})
                 return
+
+
+def _band_shot(prob: Problem, failed):
+    """Multiple shooting with nodes at the lobe passages and at the contact band's crossings
+    (:func:`drillsweep.multishoot.band_nodes`) from where a passage-node Newton stopped; the
+    failure unchanged when that does not converge either (or its seed's segments fail)."""
+    from .multishoot import band_nodes, multishoot
+
+    try:
+        nodes, layout = band_nodes(prob, failed.section_point, failed.crossings)
+    except InputError:
+        return failed
+    orbit = multishoot(prob.params, prob.settings, nodes, layout=layout)
+    return orbit if orbit.converged else failed
 
 
 def saddle_sides(co: Coexistence, orbit, step: float = SIDE_STEP) -> np.ndarray:

@@ -36,6 +36,7 @@ repelling slow manifold would need them) are not built.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,21 +49,113 @@ from .periodic import (MAX_ITERATIONS, PeriodicOrbit, Problem, ReturnMap, _failu
 from .settings import Settings
 
 
-def multishoot(params: Params, settings: Settings, nodes, max_iterations: int = MAX_ITERATIONS
-               ) -> PeriodicOrbit:
-    """Newton on the p passage residuals P(u_k) - u_{k+1 mod p} from the seed ``nodes``.
+def multishoot(params: Params, settings: Settings, nodes, max_iterations: int = MAX_ITERATIONS,
+               layout: NodeLayout | None = None) -> PeriodicOrbit:
+    """Newton on the p segment residuals P_k(u_k) - u_{k+1 mod p} from the seed ``nodes``.
 
     Args:
         params: the model (SI); settings: the integration settings used for every passage.
         nodes: float[p, 4], p >= 1 section points (x, x_dot, theta, phi_dot) [SI], in passage
-            order (e.g. p consecutive lobe passages of a run: ``Result.sections[-p:, 1:]``).
+            order (e.g. p consecutive lobe passages of a run: ``Result.sections[-p:, 1:]``), or
+            the states at the layout's phases.
         max_iterations: Newton iterations before giving up.
+        layout: where the nodes sit (:class:`NodeLayout`, e.g. :func:`band_nodes`); None: at
+            every lobe passage.
 
     Returns:
-        a :class:`~drillsweep.periodic.PeriodicOrbit` with ``crossings`` = p and
+        a :class:`~drillsweep.periodic.PeriodicOrbit` with ``crossings`` = its lobe passages and
         ``section_point`` = u_0; one that did not converge says why in ``reason``.
     """
-    return _multishoot(Problem(params, settings), check_nodes(nodes), int(max_iterations))
+    u = check_nodes(nodes)
+    layout = layout or NodeLayout.passages(u.shape[0])
+    if layout.size != u.shape[0]:
+        raise InputError(f"{u.shape[0]} nodes for a layout of {layout.size}")
+    return _multishoot(Problem(params, settings), u, int(max_iterations), layout)
+
+
+@dataclass(frozen=True)
+class NodeLayout:
+    """Where multiple shooting's nodes sit on the orbit: node k on the section phi = phases[k]
+    (mod 2 pi / n_b; phases[0] = 0, the lobe-passage section), and segment k runs from node k to
+    the crossings[k]-th upward passage of node k+1's phase. All nodes at the lobe passages:
+    phases 0, crossings 1 (:meth:`passages`)."""
+
+    phases: tuple[float, ...]
+    crossings: tuple[int, ...]
+
+    @classmethod
+    def passages(cls, p: int) -> NodeLayout:
+        return cls((0.0,) * p, (1,) * p)
+
+    @property
+    def size(self) -> int:
+        return len(self.phases)
+
+    def segment(self, k: int) -> tuple[int, float, float]:
+        """(crossings, phase_in, phase_out) of segment k."""
+        return (self.crossings[k], self.phases[k], self.phases[(k + 1) % self.size])
+
+    def lobe_passages(self, lobe: float) -> int:
+        """The orbit's period in lobe passages: the angle its segments advance, in lobes."""
+        total = 0.0
+        for k in range(self.size):
+            c, a, b = self.segment(k)
+            step = (b - a) % lobe
+            total += (c - 1) * lobe + (step if step > 0.0 else lobe)
+        return int(round(total / lobe))
+
+
+def band_nodes(prob: Problem, u, p: int, samples_per_lobe: int = 2000
+               ) -> tuple[np.ndarray, NodeLayout]:
+    """Nodes for the period-p orbit through the section point u: a node at every lobe passage
+    and wherever the seed's own trajectory enters or leaves the contact band |g| < eta (the
+    smoothed switch of Eqs 13-15; at eta = 1 um it is crossed within one sample, so a traversal
+    is one node, at g = 0). A crossing's node sits on the section of the bit angle where the
+    seed crosses (located on samples of its trajectory, so the node is at the band to the
+    samples' resolution); its state is the seed's, by the segment maps from u. The stick band
+    gets no node: on a section phi = const the flow there is nearly tangent (phi_dot -> 0).
+    Returns the nodes and their layout; InputError when a segment of the seed fails."""
+    from .simulate import simulate
+
+    u = np.asarray(u, dtype=np.float64)
+    c = prob.coefficients
+    lobe = 2.0 * np.pi / c.n_b
+    seed = prob.evaluate(u, p, jacobian=False)
+    if not seed.ok:
+        raise InputError(f"the seed's P^{p} failed: {_map_failure(seed, p)}")
+    dt = prob.lobe_time / samples_per_lobe
+    run = simulate(prob.params, settings=prob.settings.replace(t_end=seed.time, transient=0.0,
+                                                                 classify=False),
+                   initial_state=(u[0], u[1], 0.0, u[3]), phi_mr0=float(u[2]), sample_dt=dt,
+                   tangent=False)
+    tr = run.trajectory
+    phi = tr.phi
+    marks = []                       # (sample index, phase) of the nodes after u
+    side = np.sign(tr.gap)           # the band |g| < eta (1 um) is crossed within a sample
+    for i in np.flatnonzero(side[1:] * side[:-1] < 0) + 1:
+        marks.append((int(i), float(phi[i] % lobe)))
+    n_lobe = np.floor(phi / lobe)
+    for i in np.flatnonzero(n_lobe[1:] > n_lobe[:-1]) + 1:
+        marks.append((int(i), 0.0))
+    marks.sort()
+    marks = [m for m in marks if m[0] < phi.size - 1] + [(phi.size - 1, 0.0)]
+    phases, crossings, prev = [0.0], [], 0.0
+    for i, ph in marks:
+        n = int(np.floor((phi[i] - ph) / lobe) - np.floor((prev - ph) / lobe))
+        crossings.append(max(n, 1))
+        phases.append(ph)
+        prev = phi[i]
+    phases = phases[:-1]                 # the last mark is the return to u's section
+    layout = NodeLayout(tuple(phases), tuple(crossings))
+    pts = [u]
+    for k in range(layout.size - 1):
+        n, a, b = layout.segment(k)
+        rm = prob.evaluate(pts[-1], n, jacobian=False, phase_in=a, phase_out=b)
+        if not rm.ok:
+            raise InputError(f"the seed's segment {k + 1} of {layout.size} failed: "
+                             f"{_map_failure(rm, n)}")
+        pts.append(rm.point.copy())
+    return np.array(pts), layout
 
 
 def check_nodes(nodes) -> np.ndarray:
@@ -90,15 +183,18 @@ def nodes_from_point(prob: Problem, u, p: int) -> np.ndarray:
 
 
 class _Chain:
-    """The p one-passage returns at nodes U (with their Jacobians, or without): the residuals,
-    their scaled norm and the factors."""
+    """The p segment maps at nodes U (with their Jacobians, or without): the residuals, their
+    scaled norm and the factors."""
 
-    def __init__(self, prob: Problem, u: np.ndarray, jacobian: bool = True):
+    def __init__(self, prob: Problem, u: np.ndarray, jacobian: bool = True,
+                 layout: NodeLayout | None = None):
         self.u = u
         self.returns: list[ReturnMap] = []
         self.rhs = 0
+        layout = layout or NodeLayout.passages(u.shape[0])
         for k in range(u.shape[0]):
-            rm = prob.evaluate(u[k], 1, jacobian=jacobian)
+            n, a, b = layout.segment(k)
+            rm = prob.evaluate(u[k], n, jacobian=jacobian, phase_in=a, phase_out=b)
             self.rhs += int(rm.obs[K.O_N_RHS])
             self.returns.append(rm)
             if not rm.ok:
@@ -125,13 +221,13 @@ class _Chain:
 
 
 class _Multiple:
-    """The p passage residuals for :func:`drillsweep.periodic.damped_newton`."""
+    """The p segment residuals for :func:`drillsweep.periodic.damped_newton`."""
 
-    def __init__(self, prob: Problem):
-        self.prob = prob
+    def __init__(self, prob: Problem, layout: NodeLayout | None = None):
+        self.prob, self.layout = prob, layout
 
     def evaluate(self, u: np.ndarray, jacobian: bool) -> _Chain:
-        return _Chain(self.prob, u, jacobian)
+        return _Chain(self.prob, u, jacobian, self.layout)
 
     @staticmethod
     def rhs(chain: _Chain) -> int:
@@ -178,15 +274,17 @@ def _newton_step(prob: Problem, chain: _Chain) -> np.ndarray | None:
     return None if d is None else d.reshape(-1, 4) * sc[None, :]
 
 
-def _multishoot(prob: Problem, seed: np.ndarray, max_iterations: int = MAX_ITERATIONS
-                ) -> PeriodicOrbit:
+def _multishoot(prob: Problem, seed: np.ndarray, max_iterations: int = MAX_ITERATIONS,
+                layout: NodeLayout | None = None) -> PeriodicOrbit:
     start = time.perf_counter()
     tol = prob.tolerance
-    p = seed.shape[0]
-    out = damped_newton(_Multiple(prob), seed.copy(), prob.settings.rtol, tol, max_iterations)
+    layout = layout or NodeLayout.passages(seed.shape[0])
+    p = layout.lobe_passages(2.0 * np.pi / prob.coefficients.n_b)
+    out = damped_newton(_Multiple(prob, layout), seed.copy(), prob.settings.rtol, tol,
+                        max_iterations)
     chain = out.state
     if out.kind == "converged":
-        return _converged(prob, chain, out.residual, out.iterations, seed, start, out.rhs)
+        return _converged(prob, chain, out.residual, out.iterations, seed, start, out.rhs, p)
     why = (_map_failure(chain.failed, 1) if out.kind == "no_map"
            else newton_failure(out, chain.sticks, tol))
     return _failure(why, p, out.x[0], out.residual, out.iterations, tol, seed[0],
@@ -194,10 +292,10 @@ def _multishoot(prob: Problem, seed: np.ndarray, max_iterations: int = MAX_ITERA
 
 
 def _converged(prob: Problem, chain: _Chain, r: float, it: int, seed: np.ndarray, start: float,
-               rhs: int) -> PeriodicOrbit:
-    """The orbit through the converged nodes: multipliers from the periodic QR of the p factors,
-    observables from one P^p evaluation at u_0 (its return failing is a failure)."""
-    p = chain.u.shape[0]
+               rhs: int, p: int) -> PeriodicOrbit:
+    """The orbit through the converged nodes (p lobe passages): multipliers from the periodic
+    QR of the segments' factors, observables from one P^p evaluation at u_0 (its return failing
+    is a failure)."""
     rm = prob.evaluate(chain.u[0], p, jacobian=False)
     rhs += int(rm.obs[K.O_N_RHS])
     wall = time.perf_counter() - start

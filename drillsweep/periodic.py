@@ -98,8 +98,12 @@ class Problem:
     def tolerance(self) -> float:
         return tolerance(self.settings.rtol)
 
-    def evaluate(self, u: np.ndarray, crossings: int, jacobian: bool = True) -> ReturnMap:
-        """P^p(u), its time and (with ``jacobian``) DP^p(u)."""
+    def evaluate(self, u: np.ndarray, crossings: int, jacobian: bool = True,
+                 phase_in: float = 0.0, phase_out: float = 0.0) -> ReturnMap:
+        """P^p(u), its time and (with ``jacobian``) DP^p(u). With ``phase_in`` / ``phase_out``
+        [rad of phi, in [0, 2 pi / n_b)]: u = (x, x_dot, theta, phi_dot) at phi = phase_in, to
+        the p-th passage of phi = m 2 pi / n_b + phase_out (multishoot's nodes inside a lobe
+        passage; theta = phi_mr - phi at both ends)."""
         s = self.settings
         u_out = np.empty(4)
         jac = np.empty((4, 4))
@@ -110,7 +114,7 @@ class Problem:
             code = return_map(METHODS[s.method], self.p, np.ascontiguousarray(u, dtype=np.float64),
                               int(crossings), float(t_max), float(s.rtol), float(s.atol),
                               float(s.max_step), int(s.max_steps), float(s.stick_threshold),
-                              bool(jacobian), u_out, jac, obs)
+                              bool(jacobian), u_out, jac, obs, float(phase_in), float(phase_out))
         return ReturnMap(point=u_out, time=float(obs[K.O_T_FINAL]),
                          jacobian=jac if jacobian else None, status=int(code), obs=obs)
 

@@ -447,5 +447,5 @@ def warm_up(settings: Settings | None = None) -> float:
             p = kernel_params(derive(get_scenario("normal").params))
             with K.compile_note(return_map):
                 return_map(method, p, np.zeros(4), 1, 1e-3, 1e-6, 1e-9, 1e-3, 10, 1e-3, True,
-                           np.empty(4), np.empty((4, 4)), np.empty(K.N_OBS))
+                           np.empty(4), np.empty((4, 4)), np.empty(K.N_OBS), 0.0, 0.0)
     return time.perf_counter() - start

@@ -101,3 +101,51 @@ def test_bad_nodes_are_an_input_error():
         MS.check_nodes([[0.0, 0.0, 0.0, -1.0]])
     with pytest.raises(InputError):
         MS.check_nodes([[0.0, np.nan, 0.0, 1.0]])
+
+
+# --- nodes between the lobe passages: at the contact band -----------------------------------------
+
+def test_maps_between_phase_sections_compose_to_the_lobe_passage(smooth):
+    """P from the section to the phase o, then from o back to the section, is P (to the
+    integration's accuracy), and the Jacobians chain: DP = D2 D1."""
+    prob, orbit = smooth
+    u = orbit.section_point
+    lobe = 2.0 * np.pi / prob.coefficients.n_b
+    full = prob.evaluate(u, 1)
+    for o in (0.3 * lobe, 0.7 * lobe):
+        a = prob.evaluate(u, 1, phase_out=o)
+        b = prob.evaluate(a.point, 1, phase_in=o)
+        assert abs(a.time + b.time - full.time) < 1e-9
+        assert prob.scaled_norm(b.point - full.point) < 1e-7
+        assert np.abs(b.jacobian @ a.jacobian - full.jacobian).max() < 1e-5
+
+
+def test_a_layout_counts_its_lobe_passages():
+    lobe = 2.0 * np.pi / 3.0
+    assert MS.NodeLayout.passages(4).lobe_passages(lobe) == 4
+    # 0 -> 0.5 -> 1.5 -> (next lobe) 0 -> 1.0 of the lobe after next (2 passages of 1.0) -> 0:
+    # 0.5 + 1.0 + (lobe - 1.5) + (lobe + 1.0) + (lobe - 1.0) = 3 lobes
+    assert MS.NodeLayout((0.0, 0.5, 1.5, 0.0, 1.0), (1, 1, 1, 2, 1)).lobe_passages(lobe) == 3
+
+
+#: The period-3 edge state at 400 m (5000 lbf, length-sweep), a passage of the edge trajectory
+#: near it (tests/test_edge_cli.py, EDGE_400M).
+EDGE_400M = (0.0024449299433526085, 0.0033225728731295485, -0.03240669033574051,
+             2.8761686149278907)
+
+
+def test_nodes_at_the_contact_band_converge_where_nodes_at_the_passages_stall():
+    """The 400 m edge state crosses the contact band four times a lobe. At rtol 1e-10 multiple
+    shooting with a node at each passage stalls (residual ~1e-8, the map's roughness across the
+    band); with nodes at the band's crossings as well (13 nodes) it converges to the tolerance:
+    the saddle, |mu|max 1.2652."""
+    params, settings = resolve("length-sweep", None, l_dp=400.0, F_b=parse_force("5000lbf"))
+    prob = PO.Problem(params, settings.replace(rtol=1e-10, atol=1e-12))
+    nodes, layout = MS.band_nodes(prob, np.array(EDGE_400M), 3)
+    assert layout.size == 13 and layout.lobe_passages(2.0 * np.pi / 3.0) == 3
+    assert list(layout.phases).count(0.0) == 3 and set(layout.crossings) == {1}
+    banded = MS._multishoot(prob, nodes, 20, layout)
+    assert banded.converged and banded.crossings == 3 and banded.residual < 1e-10
+    assert abs(banded.max_multiplier - 1.2652) < 1e-3 and not banded.stable
+    passages = MS._multishoot(prob, MS.nodes_from_point(prob, np.array(EDGE_400M), 3), 20)
+    assert not passages.converged and passages.residual > 1e-9

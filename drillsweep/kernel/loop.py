@@ -59,7 +59,8 @@ from .layout import (
 from .model import rhs
 from .observers import _init_obs, _restart_window, _sample, observe, section, settled_period
 from .returnmap import (
-    N_RMAP, R_CROSSINGS, R_F0, R_F_END, R_LANDED, R_T_MAX, R_TARGET, R_WANT_JAC, lobe_passage,
+    N_RMAP, R_CROSSINGS, R_F0, R_F_END, R_LANDED, R_PHASE, R_T_MAX, R_TARGET, R_WANT_JAC,
+    lobe_passage,
     section_jacobian, step_to_band, step_to_level,
 )
 from .step import attempt, auto_far, first_step, jacobian_called
@@ -200,7 +201,8 @@ def drive(rosenbrock, lyapunov, ret, method, p, y_init, t_end, t_transient, rtol
                         d1[c] = e1b[c]
                     t_new = t + hb
         if ret:
-            found, th, target = lobe_passage(s0, d0, s1, d1, step, lobe, found, crossings)
+            found, th, target = lobe_passage(s0, d0, s1, d1, step, lobe, found, crossings,
+                                             rmap[R_PHASE])
             if th >= 0.0:    # the passage asked for: land on it with a step of the method itself
                 step, calls, ok = step_to_level(
                     rosenbrock, stiff, t, s0, d0, th * step, target, j10, j11, j12, j13, j30,
@@ -353,12 +355,14 @@ integrate_rkf45.__doc__ = _INTEGRATE_DOC.format(which="RKF45 only, without the t
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _return_map(rosenbrock, method, p, u, crossings, t_max, rtol, atol, h_max, max_steps,
-                stick_thr, want_jac, u_out, jac_out, obs):
-    """:func:`drive` as the return map (see :mod:`.returnmap` for the section and DP)."""
+                stick_thr, want_jac, u_out, jac_out, obs, phase_in, phase_out):
+    """:func:`drive` as the return map (see :mod:`.returnmap` for the section and DP), from
+    u at phi = phase_in to the crossings-th passage of phi = m 2 pi / n_b + phase_out (both 0:
+    the lobe-passage section)."""
     q = p.copy()
-    q[P_PHI_MR0] = u[2]
+    q[P_PHI_MR0] = u[2] + phase_in
     y = np.empty(4)
-    y[0], y[1], y[2], y[3] = u[0], u[1], 0.0, u[3]
+    y[0], y[1], y[2], y[3] = u[0], u[1], phase_in, u[3]
     fund = np.zeros((4, 4))
     for c in range(4):
         fund[c, c] = 1.0                            # the fundamental matrix starts at I
@@ -369,13 +373,15 @@ def _return_map(rosenbrock, method, p, u, crossings, t_max, rtol, atol, h_max, m
     rmap[R_CROSSINGS] = crossings
     rmap[R_T_MAX] = t_max
     rmap[R_WANT_JAC] = 1.0 if want_jac else 0.0
+    rmap[R_PHASE] = phase_out
     status = drive(rosenbrock, False, True, method, q, y, np.inf, 0.0, rtol, atol, h_max, 0.0,
                    max_steps, stick_thr, obs, np.empty(0), np.empty(0), y, 0.0, 1.0,
                    np.empty((0, 4)), np.empty((0, N_SEC)), np.empty(0), np.empty(0),
                    np.zeros(N_SETTLE), np.empty((0, N_SEC)), fund, rmap)
     if rmap[R_LANDED] != 0.0:
         t = obs[O_T_FINAL]
-        u_out[0], u_out[1], u_out[2], u_out[3] = y[0], y[1], u[2] + q[P_OMEGA] * t - rmap[R_TARGET], y[3]
+        u_out[0], u_out[1], u_out[3] = y[0], y[1], y[3]
+        u_out[2] = q[P_PHI_MR0] + q[P_OMEGA] * t - rmap[R_TARGET]       # theta = phi_mr - phi
         if want_jac:
             section_jacobian(fund, rmap[R_F0:R_F0 + 4], rmap[R_F_END:R_F_END + 4], q[P_OMEGA],
                              jac_out)
@@ -384,19 +390,20 @@ def _return_map(rosenbrock, method, p, u, crossings, t_max, rtol, atol, h_max, m
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def return_map(method, p, u, crossings, t_max, rtol, atol, h_max, max_steps, stick_thr,
-               want_jac, u_out, jac_out, obs):
+               want_jac, u_out, jac_out, obs, phase_in, phase_out):
     """u -> P(u), T = obs[O_T_FINAL], DP = (I - f n^T/n.f) dy(T)/du at the p-th lobe passage
-    (any method; :mod:`.returnmap`)."""
+    (any method; :mod:`.returnmap`); from u at phi = phase_in to the p-th passage of the lobe
+    phase phase_out (multiple shooting's nodes between the lobe passages)."""
     return _return_map(True, method, p, u, crossings, t_max, rtol, atol, h_max, max_steps,
-                       stick_thr, want_jac, u_out, jac_out, obs)
+                       stick_thr, want_jac, u_out, jac_out, obs, phase_in, phase_out)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def return_map_rkf45(method, p, u, crossings, t_max, rtol, atol, h_max, max_steps, stick_thr,
-                     want_jac, u_out, jac_out, obs):
+                     want_jac, u_out, jac_out, obs, phase_in, phase_out):
     """:func:`return_map` with RKF45 only (method is ignored): it does not compile Rodas5P."""
     return _return_map(False, method, p, u, crossings, t_max, rtol, atol, h_max, max_steps,
-                       stick_thr, want_jac, u_out, jac_out, obs)
+                       stick_thr, want_jac, u_out, jac_out, obs, phase_in, phase_out)
 
 
 def integrator(method: int, lyapunov: bool):

@@ -43,7 +43,8 @@ R_LANDED = 3         # out: 1 if it landed on the passage
 R_TARGET = 4         # out: the lobe angle n * 2 pi / n_b landed on [rad]
 R_F0 = 5             # out: 5..8, the slope f at t = 0
 R_F_END = 9          # out: 9..12, the slope at the landing
-N_RMAP = 13
+R_PHASE = 13         # in: the lobe phase landed on [rad of phi]: phi = n * 2 pi / n_b + this
+N_RMAP = 14
 
 
 @njit(cache=True, error_model="numpy")
@@ -133,14 +134,14 @@ def step_to_band(rosenbrock, stiff, t, s0, d0, hc, j10, j11, j12, j13, j30, j32,
 
 
 @njit(cache=True, error_model="numpy")
-def lobe_passage(s0, d0, s1, d1, h, lobe, found, crossings):
-    """(found, theta, target) after the upward lobe passages (phi_dot > 0) inside the step, as
-    :func:`.observers.section` counts them; theta in [0, 1] of the crossings-th one, or -1 if not
-    reached."""
-    m0 = math.floor(s0[2] / lobe)
-    m1 = math.floor(s1[2] / lobe)
+def lobe_passage(s0, d0, s1, d1, h, lobe, found, crossings, phase):
+    """(found, theta, target) after the upward passages (phi_dot > 0) of phi = m lobe + phase
+    inside the step (phase 0: the lobe passages, as :func:`.observers.section` counts them);
+    theta in [0, 1] of the crossings-th one, or -1 if not reached."""
+    m0 = math.floor((s0[2] - phase) / lobe)
+    m1 = math.floor((s1[2] - phase) / lobe)
     for m in range(int(m0) + 1, int(m1) + 1):
-        target = m * lobe
+        target = m * lobe + phase
         th = _hermite_root(0.0, 1.0, s0[2] - target, target, h, s0[2], d0[2], s1[2], d1[2])
         if hermite(th, h, s0[3], d0[3], s1[3], d1[3]) <= 0.0:
             continue
