@@ -1,4 +1,4 @@
-"""Periodic orbits by multiple shooting on the lobe-passage section, nodes at every passage.
+"""Periodic orbits by multiple shooting: nodes at every lobe passage, and at the contact band.
 
 Single shooting (:func:`drillsweep.periodic.shoot`) solves P^p(u) - u = 0 with DP^p, the product
 of the p one-passage Jacobians. For a saddle orbit that product grows like |mu_u| (the unstable
@@ -28,9 +28,16 @@ the converged nodes (:func:`drillsweep.floquet.product_eigenvalues`), so a large
 multiplier and a stick phase's tiny one are both accurate. The observables over one period are
 those of one P^p evaluation from u_0 (:func:`periodic._orbit`).
 
-Nodes are at every lobe passage (the acceptable first version of issue 17, item 3); nodes at the
-entries and exits of the stick and contact bands inside a passage (where an orbit hugging a
-repelling slow manifold would need them) are not built.
+Nodes sit at every lobe passage by default. With a :class:`NodeLayout` they sit on other
+sections of the bit angle too, phi = phase (mod 2 pi / n_b): the return map then starts at phi =
+phase_in and lands on the next passage of phase_out (:meth:`Problem.evaluate`; the section's
+normal is e_phi either way, so DP is assembled as on the lobe-passage section).
+:func:`band_nodes` places them where the seed orbit enters and leaves the contact band |g| <
+eta, the stiff smoothed switch: a segment then ends at the band instead of integrating through
+it and on. On the 400 m edge state (four band crossings per lobe) that is what makes Newton
+converge at rtol 1e-10, where nodes at the passages stall at ~1e-8 (tests/test_multishoot.py).
+The stick band gets no nodes: on a section phi = const the flow is tangent there (phi_dot -> 0),
+and a section on phi_dot, with its own landing and Jacobian, is not built.
 """
 
 from __future__ import annotations
