@@ -34,7 +34,7 @@ phase_in and lands on the next passage of phase_out (:meth:`Problem.evaluate`; t
 normal is e_phi either way, so DP is assembled as on the lobe-passage section).
 :func:`band_nodes` places them where the seed orbit enters and leaves the contact band |g| <
 eta, the stiff smoothed switch: a segment then ends at the band instead of integrating through
-it and on. On the 400 m edge state (four band crossings per lobe) that is what makes Newton
+it and on. On the 400 m edge state (ten band crossings per revolution) that is what makes Newton
 converge at rtol 1e-10, where nodes at the passages stall at ~1e-8 (tests/test_multishoot.py).
 The stick band gets no nodes: on a section phi = const the flow is tangent there (phi_dot -> 0),
 and a section on phi_dot, with its own landing and Jacobian, is not built.

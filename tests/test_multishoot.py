@@ -135,7 +135,8 @@ EDGE_400M = (0.0024449299433526085, 0.0033225728731295485, -0.03240669033574051,
 
 
 def test_nodes_at_the_contact_band_converge_where_nodes_at_the_passages_stall():
-    """The 400 m edge state crosses the contact band four times a lobe. At rtol 1e-10 multiple
+    """The 400 m edge state crosses the contact band ten times a revolution (five contact
+    losses, one per lobe passage and two more). At rtol 1e-10 multiple
     shooting with a node at each passage stalls (residual ~1e-8, the map's roughness across the
     band); with nodes at the band's crossings as well (13 nodes) it converges to the tolerance:
     the saddle, |mu|max 1.2652."""
