@@ -302,7 +302,6 @@ def return_distances(sections: np.ndarray, scales: np.ndarray, p_max: int) -> np
 # --- the ``edge`` command: one edge track per parameter value -----------------------------------
 
 EDGE = "edge"
-STOPS = EDGE_STOPS                # how a point's tracking ended (store.variables)
 #: Lags of the return distances stored per point.
 LAGS = 24
 #: Closest returns shot for a saddle orbit, at each of the two lags shot (shooting_lags).
@@ -423,7 +422,7 @@ def _finish(rec: dict, run: EdgeRun, params: Params, settings: Settings, state, 
     from .decide import stitch
     from .sweep import point_record
 
-    rec["edge_stop"] = STOPS.index(stop)
+    rec["edge_stop"] = EDGE_STOPS.index(stop)
     if co is not None:
         rec["labels"] = tr.labels if tr else 1      # without a track: B's start alone
         rec["runs"], rec["sim_time"] = co.runs, co.sim_time

@@ -154,15 +154,7 @@ def band_nodes(prob: Problem, u, p: int, samples_per_lobe: int = 2000
         prev = phi[i]
     phases = phases[:-1]                 # the last mark is the return to u's section
     layout = NodeLayout(tuple(phases), tuple(crossings))
-    pts = [u]
-    for k in range(layout.size - 1):
-        n, a, b = layout.segment(k)
-        rm = prob.evaluate(pts[-1], n, jacobian=False, phase_in=a, phase_out=b)
-        if not rm.ok:
-            raise InputError(f"the seed's segment {k + 1} of {layout.size} failed: "
-                             f"{_map_failure(rm, n)}")
-        pts.append(rm.point.copy())
-    return np.array(pts), layout
+    return nodes_from_point(prob, u, layout.size, layout), layout
 
 
 def check_nodes(nodes) -> np.ndarray:
@@ -177,14 +169,18 @@ def check_nodes(nodes) -> np.ndarray:
     return u.copy()
 
 
-def nodes_from_point(prob: Problem, u, p: int) -> np.ndarray:
-    """p nodes by single passages from u (the chain u, P(u), ..., P^{p-1}(u)): the seed single
-    shooting from u would use, split at its passages. InputError when a passage fails."""
+def nodes_from_point(prob: Problem, u, p: int, layout: NodeLayout | None = None) -> np.ndarray:
+    """p nodes by the segments from u: with the default layout the chain u, P(u), ...,
+    P^{p-1}(u) (the seed single shooting from u would use, split at its passages), else along
+    ``layout``'s segments. InputError when one fails."""
+    what = "passage" if layout is None else "segment"
+    layout = layout or NodeLayout.passages(p)
     pts = [np.asarray(u, dtype=np.float64)]
     for k in range(p - 1):
-        rm = prob.evaluate(pts[-1], 1, jacobian=False)
+        n, a, b = layout.segment(k)
+        rm = prob.evaluate(pts[-1], n, jacobian=False, phase_in=a, phase_out=b)
         if not rm.ok:
-            raise InputError(f"the seed's passage {k + 1} of {p} failed: {_map_failure(rm, 1)}")
+            raise InputError(f"the seed's {what} {k + 1} of {p} failed: {_map_failure(rm, n)}")
         pts.append(rm.point.copy())
     return np.array(pts)
 
@@ -193,12 +189,10 @@ class _Chain:
     """The p segment maps at nodes U (with their Jacobians, or without): the residuals, their
     scaled norm and the factors."""
 
-    def __init__(self, prob: Problem, u: np.ndarray, jacobian: bool = True,
-                 layout: NodeLayout | None = None):
+    def __init__(self, prob: Problem, u: np.ndarray, jacobian: bool, layout: NodeLayout):
         self.u = u
         self.returns: list[ReturnMap] = []
         self.rhs = 0
-        layout = layout or NodeLayout.passages(u.shape[0])
         for k in range(u.shape[0]):
             n, a, b = layout.segment(k)
             rm = prob.evaluate(u[k], n, jacobian=jacobian, phase_in=a, phase_out=b)
@@ -230,7 +224,7 @@ class _Chain:
 class _Multiple:
     """The p segment residuals for :func:`drillsweep.periodic.damped_newton`."""
 
-    def __init__(self, prob: Problem, layout: NodeLayout | None = None):
+    def __init__(self, prob: Problem, layout: NodeLayout):
         self.prob, self.layout = prob, layout
 
     def evaluate(self, u: np.ndarray, jacobian: bool) -> _Chain:

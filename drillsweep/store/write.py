@@ -74,6 +74,16 @@ def make_scale(group: h5py.Group, name: str, values: np.ndarray, units: str, lon
     return ds
 
 
+def label_scale(group: h5py.Group, name: str, labels, long_name: str | None = None
+                ) -> h5py.Dataset:
+    """A dimension scale of string labels (state components, section columns)."""
+    ds = group.create_dataset(name, data=np.array(labels, dtype=h5py.string_dtype()))
+    if long_name is not None:
+        ds.attrs["long_name"] = long_name
+    ds.make_scale(name)
+    return ds
+
+
 def attach(ds: h5py.Dataset, *scales: h5py.Dataset) -> None:
     for axis, scale in enumerate(scales):
         ds.dims[axis].attach_scale(scale)
@@ -326,19 +336,14 @@ def _create_group(f: h5py.File, layout: GroupLayout, settings) -> None:
     extra_coords = " ".join(a.name for a in layout.aux)
     peak = make_scale(g, "peak", np.arange(max_peaks, dtype=np.int64), "1",
                       "index of a stored peak (oldest first)")
-    state = g.create_dataset("state", data=np.array(STATE_NAMES, dtype=h5py.string_dtype()))
-    state.attrs["long_name"] = "state variable"
-    state.make_scale("state")
+    state = label_scale(g, "state", STATE_NAMES, "state variable")
     variables = SWEEP_VARIABLES
     extra_dims = {"peak": (peak,), "state": (state,)}
     if settings.classify:
         variables += CLASS_VARIABLES
         section = make_scale(g, "section", np.arange(SECTION_KEEP, dtype=np.int64), "1",
                              "index of a stored lobe passage (oldest first)")
-        column = g.create_dataset("section_column",
-                                  data=np.array(SECTION_COLUMNS, dtype=h5py.string_dtype()))
-        column.attrs["long_name"] = "section point component"
-        column.make_scale("section_column")
+        column = label_scale(g, "section_column", SECTION_COLUMNS, "section point component")
         extra_dims["section"] = (section, column)
     variables += tuple(layout.variables)
     scales: dict[str, h5py.Dataset] = {}
@@ -364,9 +369,7 @@ def _create_group(f: h5py.File, layout: GroupLayout, settings) -> None:
         meanings = {"status": STATUS_MEANINGS, "attractor_class": class_meanings(),
                     "regime": REGIME_MEANINGS, "periodic": shoot_meanings() if settings.shoot
                     else None, "decision": decision_meanings() if settings.horizon == "decide"
-                    else None}.get(name)
-        if name == "edge_stop":
-            meanings = edge_meanings()
+                    else None, "edge_stop": edge_meanings()}.get(name)
         if meanings is not None:
             ds.attrs["flag_values"] = np.arange(-1, len(meanings.split()) - 1, dtype="i1")
             ds.attrs["flag_meanings"] = meanings
@@ -380,14 +383,9 @@ def _layout_scale(g: h5py.Group, c: Coord, made: dict) -> h5py.Dataset:
     """The dimension scale of a layout's extra dimension, made once (string labels or numbers)."""
     if c.name not in made:
         values = np.asarray(c.values)
-        if values.dtype == object:
-            ds = g.create_dataset(c.name, data=values.astype(str).astype(object),
-                                  dtype=h5py.string_dtype())
-            ds.attrs["long_name"] = c.long_name
-            ds.make_scale(c.name)
-        else:
-            ds = make_scale(g, c.name, values, c.units, c.long_name)
-        made[c.name] = ds
+        made[c.name] = (label_scale(g, c.name, values.astype(str), c.long_name)
+                        if values.dtype == object else
+                        make_scale(g, c.name, values, c.units, c.long_name))
     return made[c.name]
 
 
@@ -418,9 +416,7 @@ def create_catalogue(f: h5py.File, size: int, entry_sections: int,
     entry = make_scale(g, "attractor", np.arange(size, dtype=np.int64), "1", "attractor number")
     sec = make_scale(g, "entry_section", np.arange(entry_sections, dtype=np.int64), "1",
                      "index of a stored lobe passage of the representative")
-    column = g.create_dataset("section_column",
-                              data=np.array(SECTION_COLUMNS, dtype=h5py.string_dtype()))
-    column.make_scale("section_column")
+    column = label_scale(g, "section_column", SECTION_COLUMNS)
     for name, dtype, fill, units, long_name in CATALOGUE_VARIABLES:
         _catalogue_dataset(g, name, (size,), dtype, fill, units, long_name, entry)
     _catalogue_dataset(g, "section_points", (size, entry_sections, len(SECTION_COLUMNS)), "f8",
