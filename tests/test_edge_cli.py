@@ -156,29 +156,39 @@ EDGE_400M = (0.0024449299433526085, 0.0033225728731295485, -0.03240669033574051,
              2.8761686149278907)
 
 
+SKIP_T = 60.0          # passage times past edge.SKIP, so every passage counts
+
+
+def read_passages(l_dp: float, start, n: int):
+    """The record edge.EdgeRun reads (edge._read_sections) from n lobe passages of the chain
+    P^k(start) at l_dp (5000 lbf), with A the smooth orbit shot from SEED; and the Problem."""
+    from drillsweep import edge as E
+    from drillsweep.periodic import Problem, orbit_points, shoot
+    from drillsweep.simulate import resolve
+    from drillsweep.units import parse_force
+
+    params, settings = resolve("length-sweep", None, l_dp=l_dp, F_b=parse_force("5000lbf"))
+    settings = settings.replace(classify=True, t_end=10.0, transient=0.0)
+    prob = Problem(params, settings)
+    a = shoot(params, settings, np.array([float(v) for v in SEED.split(",")]), 1)
+    co = E.Coexistence(params, settings, orbit_points(prob, a), piece=10.0)
+    run = E.EdgeRun(tuple(a.section_point), 1, 1, 10.0, 1e-5, 1e-3, 200.0, 3, 2000.0)
+    pts = [np.asarray(start(a), dtype=np.float64)]
+    for _ in range(n - 1):
+        pts.append(prob.evaluate(pts[-1], 1, jacobian=False).point.copy())
+    rec = E._empty_record(run)
+    E._read_sections(rec, run, co, np.column_stack((SKIP_T + np.arange(float(n)), pts)),
+                     params, settings)
+    return rec, prob
+
+
 def test_the_400m_edge_state_is_a_period_3_saddle_at_the_maps_noise():
     """From passages that return at lag 3, the reading shoots a period-3 orbit with one
     multiplier outside the unit circle (1.265: one unstable direction, an edge state). Newton
     cannot reach the shooting tolerance there (the orbit crosses the contact band; P^3 is
     smooth only to ~1e-5), so it is the orbit to the map's noise, which is stored. Its two sides
     along the unstable eigenvector reach A and B: it separates the basins."""
-    from drillsweep import edge as E
-    from drillsweep.periodic import Problem, orbit_points, shoot
-    from drillsweep.simulate import resolve
-    from drillsweep.units import parse_force
-
-    params, settings = resolve("length-sweep", None, l_dp=400.0, F_b=parse_force("5000lbf"))
-    settings = settings.replace(classify=True, t_end=10.0, transient=0.0)
-    prob = Problem(params, settings)
-    pts = [np.asarray(EDGE_400M)]
-    for _ in range(11):
-        pts.append(prob.evaluate(pts[-1], 1, jacobian=False).point.copy())
-    sections = np.column_stack((SKIP_T + np.arange(12.0), np.array(pts)))
-    a = shoot(params, settings, np.array([float(v) for v in SEED.split(",")]), 1)
-    co = E.Coexistence(params, settings, orbit_points(prob, a), piece=10.0)
-    run = E.EdgeRun(tuple(a.section_point), 1, 1, 10.0, 1e-5, 1e-3, 200.0, 3, 2000.0)
-    rec = E._empty_record(run)
-    E._read_sections(rec, run, co, sections, params, settings)
+    rec, prob = read_passages(400.0, lambda a: EDGE_400M, 12)
     assert rec["return_distance"][2] < 1e-4 < rec["return_distance"][0]
     assert rec["return_lag"] == 3
     assert rec["saddle_found"] == 1 and rec["saddle_crossings"] == 3
@@ -188,30 +198,12 @@ def test_the_400m_edge_state_is_a_period_3_saddle_at_the_maps_noise():
     assert list(rec["saddle_sides"]) == [0, 1]      # its unstable manifold leads to A and to B
 
 
-SKIP_T = 60.0          # passage times past edge.SKIP, so every passage counts
-
-
 def test_an_orbit_shot_from_the_edge_is_a_saddle_never_a_stable_one():
     """Passages that return onto A itself (a short track that has not left it yet) shoot A:
     stable, so not an edge state, and no saddle is stored; nor is one shot from returns that
     are far apart."""
     from drillsweep import edge as E
-    from drillsweep.periodic import Problem, orbit_points, shoot
-    from drillsweep.simulate import resolve
-    from drillsweep.units import parse_force
 
-    params, settings = resolve("length-sweep", None, l_dp=480.0, F_b=parse_force("5000lbf"))
-    settings = settings.replace(classify=True, t_end=10.0, transient=0.0)
-    prob = Problem(params, settings)
-    a = shoot(params, settings, np.array([float(v) for v in SEED.split(",")]), 1)
-    co = E.Coexistence(params, settings, orbit_points(prob, a), piece=10.0)
-    run = E.EdgeRun(tuple(a.section_point), 1, 1, 10.0, 1e-5, 1e-3, 200.0, 3, 2000.0)
-    near_a = np.array(a.section_point) * (1.0 + 1e-4)
-    pts = [near_a]
-    for _ in range(8):
-        pts.append(prob.evaluate(pts[-1], 1, jacobian=False).point.copy())
-    rec = E._empty_record(run)
-    E._read_sections(rec, run, co, np.column_stack((SKIP_T + np.arange(9.0), pts)), params,
-                     settings)
+    rec, _ = read_passages(480.0, lambda a: np.array(a.section_point) * (1.0 + 1e-4), 9)
     assert rec["return_lag"] == 1 and rec["return_distance"][0] < E.RETURN_GATE
     assert rec["saddle_found"] == 0 and np.isnan(rec["saddle_max_multiplier"])
